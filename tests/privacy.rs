@@ -273,3 +273,55 @@ fn privacy_options_need_privacy_and_sane_values() {
     assert!(text.contains("nothing is left to publish"), "{text}");
     assert!(!out.exists());
 }
+
+/// `run --privacy` scrubs the traces the whole job sees, as `ingest --privacy` does: the same
+/// removed time and distance in `ingest.json`, and no position within the radius of an end of
+/// the unscrubbed segments in any trace the run folder holds.
+#[test]
+fn run_privacy_scrubs_every_trace_of_the_run() {
+    let Some(shared) = shared() else { return };
+    let gpx = shared.join("data/gps/gpsbabel_dg100_car.gpx");
+    let dir = tempfile::tempdir().unwrap();
+    let plain = ingest(&gpx, &dir.path().join("plain.csv"), &[]);
+    let alone = dir.path().join("alone.csv");
+    ingest(&gpx, &alone, &["--privacy"]);
+    let by_ingest = &report(&alone)["privacy"];
+    let out = dir.path().join("run");
+    let o = run(&[
+        "run",
+        gpx.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--candidates",
+        "200",
+        "--no-png",
+        "--privacy",
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(stderr.contains("privacy: 500 m zones"), "{stderr}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("ingest.json")).unwrap()).unwrap();
+    let traces = summary["inputs"][0]["traces"].as_array().unwrap();
+    assert_eq!(traces.len(), 1);
+    let by_run = &traces[0]["privacy"];
+    for k in ["removed_s", "removed_m", "samples_removed", "positions_hidden"] {
+        assert_eq!(by_run[k], by_ingest[k], "{k}");
+    }
+    assert!(by_run["removed_s"].as_f64().unwrap() > 0.0);
+    let ends = endpoints(&plain);
+    let csv = out.join(traces[0]["csv"].as_str().unwrap());
+    let kept = read_csv_path(&csv).unwrap();
+    let mut positions = 0;
+    for p in kept.iter().flat_map(|s| &s.points) {
+        if let Some(q) = p.position() {
+            positions += 1;
+            for &e in &ends {
+                assert!(haversine_m(q, e) > 0.995 * 500.0, "{q:?} near {e:?}");
+            }
+        }
+    }
+    assert!(positions > 1000, "{positions} positions kept");
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("privacy: 500 m zones"), "the report says what was removed");
+}

@@ -30,7 +30,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use drivecycle_cycle::{BuildOptions, Cycle};
-use drivecycle_ingest::CleanOptions;
+use drivecycle_ingest::{CleanOptions, PrivacyOptions};
 use drivecycle_sim::Vehicle;
 
 pub use results::RunResults;
@@ -54,6 +54,9 @@ pub struct RunOptions {
     pub keep_non_driving: bool,
     /// Resampling step of the traces, s.
     pub step_s: f64,
+    /// Scrub every trace's ends and positions before anything else sees it
+    /// (`drivecycle_ingest::apply_privacy`); `None` keeps the traces as cleaned.
+    pub privacy: Option<PrivacyOptions>,
 }
 
 impl Default for RunOptions {
@@ -64,6 +67,7 @@ impl Default for RunOptions {
             duration_s: None,
             keep_non_driving: false,
             step_s: 1.0,
+            privacy: None,
         }
     }
 }
@@ -132,6 +136,9 @@ impl Job {
             ..CleanOptions::default()
         };
         clean.validate()?;
+        if let Some(p) = &options.privacy {
+            p.validate()?;
+        }
         Ok(Job {
             inputs,
             demo,
@@ -202,11 +209,14 @@ pub type Sink<'a> = dyn FnMut(&folder::OutFile) -> anyhow::Result<()> + 'a;
 /// drawn: see [`report::render`].
 pub fn run(job: &Job, p: &mut dyn Progress, sink: &mut Sink<'_>) -> anyhow::Result<Done> {
     p.start("reading and cleaning the logs");
-    let ingested = stages::ingest(&job.inputs, &job.clean)?;
+    let ingested = stages::ingest_private(&job.inputs, &job.clean, job.options.privacy.as_ref())?;
     for f in folder::ingest_files(&ingested.summary, &ingested.traces)? {
         sink(&f)?;
     }
     if let Some(line) = stages::ingest_line(&ingested.summary) {
+        p.note(&line);
+    }
+    if let Some(line) = stages::privacy_line(&ingested.summary) {
         p.note(&line);
     }
     let population = stages::population(&ingested, job.options.keep_non_driving)?;

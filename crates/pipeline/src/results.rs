@@ -102,6 +102,10 @@ pub struct IngestedTrace {
     /// The cleaner's report (`drivecycle ingest`'s JSON, keys sorted); absent for inputs that
     /// were already clean time–speed traces, whose CSV then has only the columns they use.
     pub report: Option<Value>,
+    /// What `--privacy` removed from the trace (`drivecycle ingest`'s `privacy` part); absent
+    /// when the run kept the traces as cleaned.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub privacy: Option<Value>,
 }
 
 /// `build.json`.

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use drivecycle_cycle::{BuildOptions, BuildResult, Cycle, Param as StatParam, KMH_PER_MPS};
-use drivecycle_ingest::{CleanOptions, FileOutcome, ReadOptions};
+use drivecycle_ingest::{apply_privacy, CleanOptions, FileOutcome, PrivacyOptions, ReadOptions};
 use drivecycle_sim::{SimOptions, SimResult, Vehicle};
 use drivecycle_trace::Trace;
 
@@ -51,6 +51,16 @@ impl Ingested {
 /// time–speed CSV the GPS reader refuses. An input that fails is recorded with its error and
 /// the others go on; fails only when no input gives a usable trace.
 pub fn ingest(inputs: &[PathBuf], clean: &CleanOptions) -> anyhow::Result<Ingested> {
+    ingest_private(inputs, clean, None)
+}
+
+/// [`ingest`], each trace then scrubbed by `privacy` (when given) before its members are cut
+/// from it: what it removed goes in the trace's `privacy` entry.
+pub fn ingest_private(
+    inputs: &[PathBuf],
+    clean: &CleanOptions,
+    privacy: Option<&PrivacyOptions>,
+) -> anyhow::Result<Ingested> {
     let outcomes = drivecycle_ingest::ingest_paths(inputs, &ReadOptions::default(), clean);
     let mut out = Ingested {
         summary: IngestSummary::default(),
@@ -60,9 +70,9 @@ pub fn ingest(inputs: &[PathBuf], clean: &CleanOptions) -> anyhow::Result<Ingest
     };
     for o in outcomes {
         let entry = if drivecycle_trace::is_trace_csv(&o.path) || o.tracks.is_err() {
-            ingest_as_trace(&o, &mut out)
+            ingest_as_trace(&o, privacy, &mut out)
         } else {
-            ingest_tracks(o, &mut out)?
+            ingest_tracks(o, privacy, &mut out)?
         };
         out.summary.inputs.push(entry);
     }
@@ -76,29 +86,52 @@ pub fn ingest(inputs: &[PathBuf], clean: &CleanOptions) -> anyhow::Result<Ingest
     Ok(out)
 }
 
-/// A time–speed CSV taken as it is: one trace, each of its segments one member.
-fn ingest_as_trace(o: &FileOutcome, out: &mut Ingested) -> IngestInput {
+/// A time–speed CSV taken as it is: one trace, each of its segments one member (scrubbed by
+/// `privacy` first, when given).
+fn ingest_as_trace(
+    o: &FileOutcome,
+    privacy: Option<&PrivacyOptions>,
+    out: &mut Ingested,
+) -> IngestInput {
     let path = o.path.display().to_string();
     let mut entry = IngestInput {
         path: path.clone(),
         error: None,
         traces: Vec::new(),
     };
+    let mut scrubbed = None;
     let read = drivecycle_trace::read_path(&o.path)
         .map_err(drivecycle_cycle::CycleError::from)
-        .and_then(|segs| Ok((Cycle::from_segments(&segs)?, segs)));
+        .and_then(|segs| {
+            let Some(p) = privacy else {
+                let points = segs.iter().flat_map(|t| t.points.iter().cloned()).collect();
+                return Ok((Cycle::from_segments(&segs)?, points));
+            };
+            let whole = Trace {
+                name: path.clone(),
+                points: segs.into_iter().flat_map(|t| t.points).collect(),
+                ..Default::default()
+            };
+            let (kept, report) = apply_privacy(&whole, p);
+            scrubbed = Some(report);
+            Ok((
+                Cycle::from_segments(std::slice::from_ref(&kept))?,
+                kept.points,
+            ))
+        });
     match read {
-        Ok((cycles, segs)) => {
+        Ok((cycles, points)) => {
             let csv = trace_csv(out.traces.len(), &slug(&path));
             out.traces.push(Trace {
                 name: path.clone(),
-                points: segs.into_iter().flat_map(|t| t.points).collect(),
+                points,
                 ..Default::default()
             });
             entry.traces.push(IngestedTrace {
                 name: path,
                 csv,
                 report: None,
+                privacy: scrubbed.and_then(|r| serde_json::to_value(&r).ok()),
             });
             for c in cycles {
                 out.members.push(c);
@@ -118,7 +151,11 @@ fn ingest_as_trace(o: &FileOutcome, out: &mut Ingested) -> IngestInput {
 
 /// A GPS log's cleaned tracks: one trace each, each segment (the trace is split where the
 /// logger fell silent) one member, with its grade from altitude.
-fn ingest_tracks(o: FileOutcome, out: &mut Ingested) -> anyhow::Result<IngestInput> {
+fn ingest_tracks(
+    o: FileOutcome,
+    privacy: Option<&PrivacyOptions>,
+    out: &mut Ingested,
+) -> anyhow::Result<IngestInput> {
     let path = o.path.display().to_string();
     let mut entry = IngestInput {
         path: path.clone(),
@@ -142,8 +179,14 @@ fn ingest_tracks(o: FileOutcome, out: &mut Ingested) -> anyhow::Result<IngestInp
             format!("{path} {}", c.part)
         };
         let csv = trace_csv(out.traces.len(), &trace_slug(&path, &c.part));
+        let (mut trace, scrubbed) = match privacy {
+            Some(p) => {
+                let (t, r) = apply_privacy(&c.trace, p);
+                (t, Some(serde_json::to_value(&r)?))
+            }
+            None => (c.trace, None),
+        };
         // The members carry the trace's full name; the trace keeps its own (no copy of it).
-        let mut trace = c.trace;
         let own_name = std::mem::replace(&mut trace.name, name.clone());
         let members = Cycle::from_segments(std::slice::from_ref(&trace));
         trace.name = own_name;
@@ -161,6 +204,7 @@ fn ingest_tracks(o: FileOutcome, out: &mut Ingested) -> anyhow::Result<IngestInp
             name,
             csv,
             report: Some(serde_json::to_value(&c.report)?),
+            privacy: scrubbed,
         });
     }
     Ok(entry)
@@ -169,6 +213,33 @@ fn ingest_tracks(o: FileOutcome, out: &mut Ingested) -> anyhow::Result<IngestInp
 /// `traces/NN-SLUG.csv` for the trace at `index` (from 0).
 fn trace_csv(index: usize, slug: &str) -> String {
     format!("{}/{:02}-{}.csv", files::TRACES_DIR, index + 1, slug)
+}
+
+/// One line for what `--privacy` removed from all traces together; `None` when the run kept
+/// the traces as cleaned.
+pub fn privacy_line(ingest: &IngestSummary) -> Option<String> {
+    let reports: Vec<&serde_json::Value> = ingest
+        .inputs
+        .iter()
+        .flat_map(|i| &i.traces)
+        .filter_map(|t| t.privacy.as_ref())
+        .collect();
+    let first = reports.first()?;
+    let f = |k: &str| -> f64 { reports.iter().filter_map(|r| r[k].as_f64()).sum() };
+    let n = |k: &str| -> u64 { reports.iter().filter_map(|r| r[k].as_u64()).sum() };
+    let o = &first["options"];
+    Some(format!(
+        "privacy: {:.0} m zones at every segment's ends ({}, positions {}): {:.0} s and {:.2} km \
+         removed, {} sample(s), {} segment(s) wholly inside a zone, {} position(s) hidden",
+        o["radius_m"].as_f64().unwrap_or(f64::NAN),
+        o["ends"].as_str().unwrap_or("?"),
+        o["positions"]["mode"].as_str().unwrap_or("?"),
+        f("removed_s"),
+        f("removed_m") / 1000.0,
+        n("samples_removed"),
+        n("segments_removed"),
+        n("positions_hidden"),
+    ))
 }
 
 /// One line for the ingested traces together: segments, filled share, dropped fixes by reason

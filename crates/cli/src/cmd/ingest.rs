@@ -7,8 +7,8 @@ use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
 use drivecycle_ingest::{
     apply_privacy, expand_inputs, ingest_paths, stream_path, CleanOptions, CleanReport, ColumnMap,
-    Ends, FileOutcome, Format, IngestError, Positions, PrivacyOptions, PrivacyReport, ReadOptions,
-    SpeedUnit, StreamOutcome, Trace, TracePoint, TraceSink, DEFAULT_GRID_M, DEFAULT_RADIUS_M,
+    FileOutcome, Format, IngestError, PrivacyOptions, PrivacyReport, ReadOptions, SpeedUnit,
+    StreamOutcome, Trace, TracePoint, TraceSink,
 };
 use drivecycle_trace::{Columns, TraceWriter};
 use rayon::prelude::*;
@@ -32,26 +32,6 @@ enum OutFormat {
     Parquet,
     /// MCAP with a foxglove.LocationFix channel and speed channels (opens in Foxglove).
     Mcap,
-}
-
-/// What `--privacy` does with the positions it keeps.
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum PrivacyPositions {
-    /// Keep them as measured (outside the zones).
-    Keep,
-    /// Remove every position: time, speed and altitude only.
-    Drop,
-    /// Move each to the centre of its cell of a `--privacy-grid-m` grid.
-    Coarsen,
-}
-
-/// What `--privacy` does with the ends inside the zones.
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum PrivacyEnds {
-    /// Remove them.
-    Trim,
-    /// Keep their time and speed, remove their positions.
-    Mask,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -165,26 +145,8 @@ pub struct IngestArgs {
     /// tools that read a trace as one continuous drive.
     #[arg(long)]
     split_segments: bool,
-    /// Privacy: trim every segment to its first exit from a zone of --privacy-radius-m around
-    /// where it begins and its last entry into one around where it ends, and remove positions
-    /// inside those zones elsewhere; time and speed of the kept samples are unchanged. The
-    /// report's `privacy` part says what was removed (seconds, metres, per segment).
-    #[arg(long)]
-    privacy: bool,
-    /// Privacy zone radius, m (default: 500, see docs/ingest.md for the sources).
-    #[arg(long, value_name = "METRES", default_value_t = DEFAULT_RADIUS_M, requires = "privacy")]
-    privacy_radius_m: f64,
-    /// Privacy: `trim` removes the ends inside the zones, samples and all; `mask` keeps their
-    /// time and speed without position, so the trace's statistics do not change (trimming
-    /// removes the slow driving and idling near home: +21 % mean speed on the DG-100 log).
-    #[arg(long, value_enum, default_value = "trim", requires = "privacy")]
-    privacy_ends: PrivacyEnds,
-    /// Privacy: keep, drop or coarsen the positions outside the zones.
-    #[arg(long, value_enum, default_value = "keep", requires = "privacy")]
-    privacy_positions: PrivacyPositions,
-    /// Privacy: grid cell for `--privacy-positions coarsen`, m.
-    #[arg(long, value_name = "METRES", default_value_t = DEFAULT_GRID_M, requires = "privacy")]
-    privacy_grid_m: f64,
+    #[command(flatten)]
+    privacy: super::privacy::PrivacyArgs,
     /// Print the summary as JSON instead of a table.
     #[arg(long)]
     json: bool,
@@ -288,28 +250,6 @@ impl IngestArgs {
         Ok((read, clean))
     }
 
-    fn privacy(&self) -> anyhow::Result<Option<PrivacyOptions>> {
-        if !self.privacy {
-            return Ok(None);
-        }
-        let o = PrivacyOptions {
-            radius_m: self.privacy_radius_m,
-            ends: match self.privacy_ends {
-                PrivacyEnds::Trim => Ends::Trim,
-                PrivacyEnds::Mask => Ends::Mask,
-            },
-            positions: match self.privacy_positions {
-                PrivacyPositions::Keep => Positions::Keep,
-                PrivacyPositions::Drop => Positions::Drop,
-                PrivacyPositions::Coarsen => Positions::Coarsen {
-                    grid_m: self.privacy_grid_m,
-                },
-            },
-        };
-        o.validate()?;
-        Ok(Some(o))
-    }
-
     fn format(&self) -> OutFormat {
         self.format
             .unwrap_or(if crate::parquet::wants_parquet(&self.output) {
@@ -321,7 +261,7 @@ impl IngestArgs {
 
     fn run(self) -> anyhow::Result<()> {
         let (read, clean) = self.options()?;
-        let privacy = self.privacy()?;
+        let privacy = self.privacy.options()?;
         let files = expand_inputs(&self.inputs)?;
         if files.is_empty() {
             bail!("no GPS files in {}", display_list(&self.inputs));

@@ -4,6 +4,7 @@ pub mod cycle;
 pub mod cycles;
 pub mod gates;
 pub mod ingest;
+pub mod privacy;
 pub mod report;
 pub mod run;
 pub mod sim;

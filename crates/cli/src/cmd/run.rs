@@ -58,6 +58,8 @@ pub struct RunArgs {
     /// Write only SVG charts, no PNG copies.
     #[arg(long)]
     no_png: bool,
+    #[command(flatten)]
+    privacy: super::privacy::PrivacyArgs,
 }
 
 impl RunArgs {
@@ -83,6 +85,7 @@ impl RunArgs {
             duration_s: self.duration,
             keep_non_driving: self.keep_non_driving,
             step_s: self.step,
+            privacy: self.privacy.options()?,
         })
     }
 }

@@ -90,6 +90,12 @@ pub(super) fn ingest(ing: &IngestSummary) -> Section {
         }));
     }
     blocks.extend(warnings.into_iter().map(Block::Note));
+    if let Some(line) = crate::stages::privacy_line(ing) {
+        blocks.push(Block::Note(format!(
+            "{line}. The table gives the cleaner's figures, before the scrubbing; the traces, \
+             the population and everything after them are scrubbed."
+        )));
+    }
     Section {
         id: "ingest".into(),
         heading: "Ingest".into(),
