@@ -709,7 +709,7 @@ pub fn import_fastsim_yaml(text: &str, origin: &str) -> Result<Imported, SimErro
             max_discharge_power_kw: Some(p_res_w / 1000.0),
             max_charge_power_kw: Some(p_res_w / 1000.0),
         },
-        solver: Solver { max_step_s: 0.1 },
+        solver: Solver::default(),
         ambient: Default::default(),
         axles: None,
         fastsim: Some(FastsimModel {

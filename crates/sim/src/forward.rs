@@ -843,15 +843,32 @@ impl Acc {
 }
 
 /// Sub-steps for a sample of `dt` under `max_step_s` (0: none). A sample spent standing still
-/// on level or rising ground is one step: nothing in it changes with the step.
+/// on level or rising ground is one step: nothing in it changes with the step. With
+/// `power_step_w` > 0 a sample is split only as far as it takes for the wheel power the cycle
+/// asks for (`p_change_w` across the sample) to change by at most that much per sub-step: a
+/// step's powers are its mean's, so a sub-step misses the peak inside it by about half that.
 #[inline]
-fn substeps(max_step_s: f64, dt: f64, at_rest: bool) -> usize {
+fn substeps(max_step_s: f64, power_step_w: f64, dt: f64, at_rest: bool, p_change_w: f64) -> usize {
     if max_step_s > 0.0 && dt > max_step_s && !at_rest {
         // A sample a hair longer than a multiple of the step is not split once more.
-        (dt / max_step_s - 1e-9).ceil() as usize
+        let finest = (dt / max_step_s - 1e-9).ceil() as usize;
+        if power_step_w > 0.0 {
+            ((p_change_w / power_step_w).ceil() as usize).clamp(1, finest)
+        } else {
+            finest
+        }
     } else {
         1
     }
+}
+
+/// The wheel power the trace asks for at the two ends of a sample from `from` to `goal` m/s
+/// over `dt` s, at its one acceleration (the trace is linear between samples), W.
+#[inline]
+fn demand_w(pt: &Powertrain, from: f64, goal: f64, dt: f64, grade: f64) -> (f64, f64) {
+    let f_acc = pt.inertial_mass_kg * (goal - from) / dt;
+    let p = |v: f64| (f_acc + pt.body.road_load(v, grade, true).total_n()) * v;
+    (p(from), p(goal))
 }
 
 /// The step loop, generic over the per-step sink so the summary-only path compiles the record
@@ -921,6 +938,11 @@ fn run_in<const EXT: bool>(
         w_max_radps: pt.motor.max_speed_radps * OVER,
     };
     let max_step_s = v.solver.max_step_s;
+    let power_step_w = if max_step_s > 0.0 {
+        v.solver.power_step_kw * 1000.0
+    } else {
+        0.0
+    };
     // Barometric air density: ½·C_d·A times ρ at each sample's altitude.
     let half_cda = 0.5 * v.body.drag_coefficient * v.frontal_area_m2();
     let barometric = v.ambient.air_density == AirDensity::Barometric;
@@ -935,6 +957,23 @@ fn run_in<const EXT: bool>(
     let target = &cycle.speed_mps;
     let grades = cycle.grade.as_deref();
     let n = t.len();
+
+    // The highest traction and braking power the trace asks for, W (adaptive sub-steps).
+    let mut peak_w = (0.0f64, 0.0f64);
+    let demand: Vec<(f64, f64)> = if power_step_w > 0.0 {
+        (0..n - 1)
+            .map(|k| {
+                let grade = grades
+                    .and_then(|g| g.get(k).copied())
+                    .unwrap_or(pt.body.default_grade);
+                let (p0, p1) = demand_w(&pt, target[k], target[k + 1], t[k + 1] - t[k], grade);
+                peak_w = (peak_w.0.max(p0.max(p1)), peak_w.1.min(p0.min(p1)));
+                (p0, p1)
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
 
     let mut speed = target[0];
     let mut acc = Acc::new(pt.battery.voc_v);
@@ -965,7 +1004,17 @@ fn run_in<const EXT: bool>(
             }
         }
         let at_rest = speed <= 0.0 && from <= 0.0 && goal <= 0.0 && grade >= 0.0;
-        let m = substeps(max_step_s, dt, at_rest);
+        let (p_change_w, step_w) = if power_step_w > 0.0 && !at_rest {
+            let (p0, p1) = demand[k];
+            // Peaks need the fine steps, energy does not (a step's mean power is second-order
+            // accurate): away from the cycle's peak demand of the sign, steps 8× coarser.
+            let near_peak = p0.max(p1) >= 0.7 * peak_w.0 || p0.min(p1) <= 0.7 * peak_w.1;
+            let coarse = if near_peak { 1.0 } else { 8.0 };
+            ((p1 - p0).abs(), power_step_w * coarse)
+        } else {
+            (0.0, power_step_w)
+        };
+        let m = substeps(max_step_s, step_w, dt, at_rest, p_change_w);
         let h_dt = dt / m as f64;
         // A counted `loop` rather than a range: the range's iterator cost more than the step.
         let mut j = 0;

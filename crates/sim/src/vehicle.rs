@@ -178,18 +178,33 @@ pub struct Solver {
     /// 0: one step per cycle sample (the study's way).
     #[serde(default = "Solver::default_max_step_s")]
     pub max_step_s: f64,
+    /// Adaptive sub-steps, kW: a sample is split only as finely as it takes for the wheel
+    /// power the cycle asks for to change by at most this much within a sub-step (never finer
+    /// than `max_step_s`), so cruising and standing take one step and hard accelerations
+    /// and braking the most. 0: every sample split to `max_step_s`.
+    #[serde(default = "Solver::default_power_step_kw")]
+    pub power_step_kw: f64,
 }
 
 impl Solver {
     fn default_max_step_s() -> f64 {
         0.1
     }
+
+    fn default_power_step_kw() -> f64 {
+        POWER_STEP_KW
+    }
 }
+
+/// The default of `solver.power_step_kw` (docs/vehicle.md, `[solver]`: the largest that keeps
+/// peak currents and energy within 1 % of a 0.05 s run on the bundled cycles).
+pub const POWER_STEP_KW: f64 = 0.25;
 
 impl Default for Solver {
     fn default() -> Self {
         Solver {
             max_step_s: Self::default_max_step_s(),
+            power_step_kw: Self::default_power_step_kw(),
         }
     }
 }
@@ -936,6 +951,11 @@ impl Vehicle {
             "solver.max_step_s",
             self.solver.max_step_s,
             Closed(0.0, 10.0),
+        )?;
+        num(
+            "solver.power_step_kw",
+            self.solver.power_step_kw,
+            NonNegative,
         )?;
 
         if let Some(f) = &self.fastsim {

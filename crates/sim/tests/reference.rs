@@ -500,6 +500,8 @@ fn forward_model_converges_to_the_reference_as_its_step_shrinks() {
     // model lands on the reference: its equations are the same, only the step differs.
     let mut v = new_defaults();
     v.solver.max_step_s = 0.005;
+    // Every sample split to 5 ms: the adaptive sub-steps would stop short of that.
+    v.solver.power_step_kw = 0.0;
     for (name, share) in [("kathmandu", 0.5), ("udds", 0.5)] {
         let c = Cycle::load(name).unwrap();
         let f = forward(&v, &c, share);

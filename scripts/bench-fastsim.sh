@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# drivecycle against NREL FASTSim 3 (PyPI fastsim 3.1.0) on FASTSim's own vehicle, in one run:
+# the 2022 Renault Zoe ZE50 that `fastsim` ships, written out by FASTSim (`to_yaml()`) and
+# imported by drivecycle as `drivecycle vehicle import` does, on UDDS and HWFET. In-process:
+# our `simulate_summary` (crates/sim/examples/sim_time.rs, median of RUNS) against FASTSim's
+# `SimDrive.run()` (scripts/fastsim_bench.py, median of 20), each with the vehicle's defaults
+# (ours: adaptive sub-steps, docs/vehicle.md `[solver]`) and ours also at one step per sample.
+# As a user runs it: `drivecycle sim CYCLE --vehicle zoe.toml --json` against a Python process
+# that imports fastsim, loads the vehicle and the cycle and runs, with peak memory (GNU time).
+#   scripts/bench-fastsim.sh          (RUNS=300 by default)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-target}"
+runs=${RUNS:-300}
+python3 -c 'import fastsim' 2>/dev/null || python3 -m pip install --quiet 'fastsim==3.1.0'
+out=$(mkdir -p "$CARGO_TARGET_DIR/bench-fastsim" && realpath "$CARGO_TARGET_DIR/bench-fastsim")
+zoe=2022_Renault_Zoe_ZE50_R135.yaml
+python3 scripts/fastsim_reference.py --write-yaml "$out" --vehicle "$zoe" --cycle cycles/udds.csv >/dev/null
+cargo build -q --release -p drivecycle-sim --example sim_time
+cargo build -q --release -p drivecycle-cli
+bin=$CARGO_TARGET_DIR/release
+"$bin/drivecycle" vehicle import "$out/$zoe" -o "$out/zoe.toml" 2>/dev/null
+echo "load $(cut -d' ' -f1 /proc/loadavg) on $(nproc) cores"
+printf '%-8s %-34s %12s\n' cycle what median
+for cycle in udds hwfet; do
+    ours=$("$bin/examples/sim_time" "$out/$zoe" "$cycle" "$runs")
+    one=$("$bin/examples/sim_time" "$out/$zoe" "$cycle" "$runs" 0)
+    theirs=$(python3 scripts/fastsim_bench.py --runs 20 --vehicle "$zoe" "$cycle")
+    python3 - "$cycle" "$ours" "$one" "$theirs" <<'PY'
+import json, sys
+cycle, ours, one, theirs = sys.argv[1], *(json.loads(a) for a in sys.argv[2:])
+fs = theirs["median_ms"] * 1000
+for what, us in [("drivecycle, adaptive sub-steps", ours["median_us"]),
+                 ("drivecycle, one step per sample", one["median_us"])]:
+    print(f"{cycle:<8} {what:<34} {us:9.1f} µs  {fs / us:6.0f}× FASTSim")
+print(f"{cycle:<8} {'FASTSim 3.1 SimDrive.run()':<34} {fs:9.1f} µs")
+PY
+done
+# Command against command: the whole process, as a user runs each.
+cat > "$out/fastsim_udds.py" <<PY
+import csv, fastsim as fsim
+t, v = [], []
+with open("cycles/udds.csv", newline="") as f:
+    for r in csv.DictReader(f):
+        t.append(float(r["time_s"])); v.append(float(r["speed_kmh"]) / 3.6)
+cyc = fsim.Cycle.from_dict({"time_seconds": t, "speed_meters_per_second": v})
+sd = fsim.SimDrive(fsim.Vehicle.from_resource("$zoe"), cyc)
+sd.run()
+PY
+best() {
+    local b=""
+    for _ in 1 2 3; do
+        /usr/bin/time -f '%e %M' -o "$out/time" "$@" >/dev/null 2>&1
+        read -r s kb <"$out/time"
+        if [ -z "$b" ] || awk "BEGIN{exit !($s < ${b%% *})}"; then b="$s $kb"; fi
+    done
+    echo "$b"
+}
+read -r ds dk <<<"$(best "$bin/drivecycle" sim udds --vehicle "$out/zoe.toml" --json)"
+read -r fs fk <<<"$(best python3 "$out/fastsim_udds.py")"
+echo "command, UDDS, best of 3: drivecycle sim ${ds} s, ${dk} KB peak; python fastsim ${fs} s, ${fk} KB peak; $(awk "BEGIN{printf \"%.0f\", $fs / $ds}")×"
