@@ -47,15 +47,15 @@ cyc = fsim.Cycle.from_dict({"time_seconds": t, "speed_meters_per_second": v})
 sd = fsim.SimDrive(fsim.Vehicle.from_resource("$zoe"), cyc)
 sd.run()
 PY
-best() {
-    local b=""
-    for _ in 1 2 3; do
-        /usr/bin/time -f '%e %M' -o "$out/time" "$@" >/dev/null 2>&1
-        read -r s kb <"$out/time"
-        if [ -z "$b" ] || awk "BEGIN{exit !($s < ${b%% *})}"; then b="$s $kb"; fi
-    done
-    echo "$b"
+# each CMD…: mean wall seconds over 10 runs (clock in ns), then one run's peak RSS in KB.
+each() {
+    local t0 t1
+    t0=$(date +%s%N)
+    for _ in $(seq 10); do "$@" >/dev/null 2>&1; done
+    t1=$(date +%s%N)
+    /usr/bin/time -f '%M' -o "$out/time" "$@" >/dev/null 2>&1
+    echo "$(awk "BEGIN{printf \"%.4f\", ($t1 - $t0) / 1e10}") $(cat "$out/time")"
 }
-read -r ds dk <<<"$(best "$bin/drivecycle" sim udds --vehicle "$out/zoe.toml" --json)"
-read -r fs fk <<<"$(best python3 "$out/fastsim_udds.py")"
-echo "command, UDDS, best of 3: drivecycle sim ${ds} s, ${dk} KB peak; python fastsim ${fs} s, ${fk} KB peak; $(awk "BEGIN{printf \"%.0f\", $fs / $ds}")×"
+read -r ds dk <<<"$(each "$bin/drivecycle" sim udds --vehicle "$out/zoe.toml" --json)"
+read -r fs fk <<<"$(each python3 "$out/fastsim_udds.py")"
+echo "command, UDDS, mean of 10: drivecycle sim ${ds} s, ${dk} KB peak RSS; python fastsim ${fs} s, ${fk} KB peak RSS; $(awk "BEGIN{printf \"%.0f\", $fs / $ds}")×"

@@ -850,6 +850,10 @@ impl Acc {
 #[inline]
 fn substeps(max_step_s: f64, power_step_w: f64, dt: f64, at_rest: bool, p_change_w: f64) -> usize {
     if max_step_s > 0.0 && dt > max_step_s && !at_rest {
+        // Most samples of an adaptive run: decided without `ceil`, a call into libm.
+        if power_step_w > 0.0 && p_change_w <= power_step_w {
+            return 1;
+        }
         // A sample a hair longer than a multiple of the step is not split once more.
         let finest = (dt / max_step_s - 1e-9).ceil() as usize;
         if power_step_w > 0.0 {
