@@ -305,7 +305,12 @@ fn run_privacy_scrubs_every_trace_of_the_run() {
     let traces = summary["inputs"][0]["traces"].as_array().unwrap();
     assert_eq!(traces.len(), 1);
     let by_run = &traces[0]["privacy"];
-    for k in ["removed_s", "removed_m", "samples_removed", "positions_hidden"] {
+    for k in [
+        "removed_s",
+        "removed_m",
+        "samples_removed",
+        "positions_hidden",
+    ] {
         assert_eq!(by_run[k], by_ingest[k], "{k}");
     }
     assert!(by_run["removed_s"].as_f64().unwrap() > 0.0);
@@ -323,5 +328,8 @@ fn run_privacy_scrubs_every_trace_of_the_run() {
     }
     assert!(positions > 1000, "{positions} positions kept");
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
-    assert!(html.contains("privacy: 500 m zones"), "the report says what was removed");
+    assert!(
+        html.contains("privacy: 500 m zones"),
+        "the report says what was removed"
+    );
 }
