@@ -22,6 +22,7 @@
 
 pub mod files;
 pub mod folder;
+pub mod mcap;
 pub mod report;
 pub mod results;
 pub mod stages;

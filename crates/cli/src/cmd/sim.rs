@@ -414,69 +414,10 @@ fn run_sim(a: SimArgs) -> anyhow::Result<()> {
     }
 }
 
-/// The steps as MCAP JSON channels that Foxglove plots: speed, motor, battery, energy.
+/// The steps as MCAP (see `drivecycle_pipeline::mcap::steps_bytes`).
 fn write_steps_mcap(path: &Path, steps: &[drivecycle_sim::Step]) -> anyhow::Result<()> {
-    use crate::output::McapSeries;
-    use drivecycle_sim::Step;
-    crate::output::write_mcap_series(
-        path,
-        steps,
-        &|s: &&Step| s.time_s,
-        &[
-            McapSeries {
-                topic: "/speed",
-                schema: "drivecycle.SimSpeed",
-                fields: &["speed_kmh", "target_speed_kmh", "gear"],
-                value: &|s: &&Step| vec![s.speed_kmh, s.target_speed_kmh, f64::from(s.gear)],
-            },
-            McapSeries {
-                topic: "/motor",
-                schema: "drivecycle.SimMotor",
-                fields: &[
-                    "torque_nm",
-                    "motor_speed_rpm",
-                    "motor_power_kw",
-                    "motor_loss_kw",
-                ],
-                value: &|s: &&Step| {
-                    vec![
-                        s.torque_nm,
-                        s.motor_speed_rpm,
-                        s.motor_power_kw,
-                        s.motor_loss_kw,
-                    ]
-                },
-            },
-            McapSeries {
-                topic: "/battery",
-                schema: "drivecycle.SimBattery",
-                fields: &[
-                    "current_a",
-                    "terminal_voltage_v",
-                    "battery_power_kw",
-                    "soc_pct",
-                    "open_circuit_voltage_v",
-                    "cell_temperature_c",
-                ],
-                value: &|s: &&Step| {
-                    vec![
-                        s.current_a,
-                        s.terminal_voltage_v,
-                        s.battery_power_kw,
-                        s.soc_pct,
-                        s.open_circuit_voltage_v,
-                        s.cell_temperature_c,
-                    ]
-                },
-            },
-            McapSeries {
-                topic: "/energy",
-                schema: "drivecycle.SimEnergy",
-                fields: &["energy_out_kwh", "energy_regen_kwh"],
-                value: &|s: &&Step| vec![s.energy_out_kwh, s.energy_regen_kwh],
-            },
-        ],
-    )
+    let bytes = drivecycle_pipeline::mcap::steps_bytes(steps)?;
+    write_file(path, |w| Ok(w.write_all(&bytes)?))
 }
 
 fn write_steps(path: &Path, steps: &[drivecycle_sim::Step]) -> anyhow::Result<()> {
