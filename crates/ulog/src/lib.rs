@@ -51,6 +51,7 @@ mod log;
 mod message;
 pub mod pyfmt;
 mod reader;
+pub mod table;
 mod types;
 mod writer;
 
