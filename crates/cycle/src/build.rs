@@ -16,6 +16,8 @@
 //! the shared sample takes the first one's value; both are at rest), and the top candidates are
 //! re-ranked on those exact figures.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -364,7 +366,13 @@ pub(crate) struct Searched {
     pub(crate) rejected: usize,
 }
 
-fn search(pool: &Pool, scorer: &Scorer, bins: usize, opts: &BuildOptions) -> Searched {
+fn search(
+    pool: &Pool,
+    scorer: &Scorer,
+    bins: usize,
+    opts: &BuildOptions,
+    done: &AtomicUsize,
+) -> Searched {
     const CHUNK: usize = 2048;
     let base = ChaCha8Rng::seed_from_u64(opts.seed);
     let n = opts.candidates;
@@ -386,6 +394,7 @@ fn search(pool: &Pool, scorer: &Scorer, bins: usize, opts: &BuildOptions) -> Sea
                         rejected += 1;
                     }
                 }
+                done.fetch_add(((c + 1) * CHUNK).min(n) - c * CHUNK, Ordering::Relaxed);
                 Searched { top, rejected }
             },
         )
@@ -498,6 +507,16 @@ impl Setup {
 /// (no stops, or none that starts and ends at rest); usable micro-trips shorter in total than
 /// the target; no candidate within the duration tolerance.
 pub fn build(population: &[Cycle], opts: &BuildOptions) -> Result<BuildResult, CycleError> {
+    build_counted(population, opts, &AtomicUsize::new(0))
+}
+
+/// [`build`], adding to `done` the candidates assessed as the search goes (from any thread), so
+/// a front end can show how far it is.
+pub fn build_counted(
+    population: &[Cycle],
+    opts: &BuildOptions,
+    done: &AtomicUsize,
+) -> Result<BuildResult, CycleError> {
     let Setup {
         th,
         pop_stats,
@@ -522,7 +541,7 @@ pub fn build(population: &[Cycle], opts: &BuildOptions) -> Result<BuildResult, C
                 let pool = make_pool(
                     &trips, &groups, population, opts, target, lo, hi, &mut notes,
                 )?;
-                let found = search(&pool, &scorer, opts.stats.safd.grid().len(), opts);
+                let found = search(&pool, &scorer, opts.stats.safd.grid().len(), opts, done);
                 generated = opts.candidates;
                 rejected = found.rejected;
                 ranked = joined_candidates(&pool, &found, &trips, population, opts)?;
@@ -981,7 +1000,13 @@ pub fn search_only(population: &[Cycle], opts: &BuildOptions) -> Result<(usize, 
         &st.trips, &st.groups, population, opts, st.target, st.lo, st.hi, &mut notes,
     )?;
     let scorer = Scorer::new(&st.pop_stats, &opts.weights);
-    let found = search(&pool, &scorer, opts.stats.safd.grid().len(), opts);
+    let found = search(
+        &pool,
+        &scorer,
+        opts.stats.safd.grid().len(),
+        opts,
+        &AtomicUsize::new(0),
+    );
     let best = found.top.items.first().map_or(f64::NAN, |x| x.0);
     Ok((opts.candidates - found.rejected, best))
 }

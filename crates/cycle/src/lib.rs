@@ -18,8 +18,8 @@ mod trace;
 
 pub use assess::{assess, deviation_pct, Assessment, ParamRow, Weights};
 pub use build::{
-    build, compare, default_target_s, BuildOptions, BuildResult, Gates, Method, Ranked, Source,
-    Warning, WarningKind, DEFAULT_TARGET_RANGE_S,
+    build, build_counted, compare, default_target_s, BuildOptions, BuildResult, Gates, Method,
+    Ranked, Source, Warning, WarningKind, DEFAULT_TARGET_RANGE_S,
 };
 pub use bundled::{bundled, Bundled, BUNDLED};
 pub use error::CycleError;

@@ -176,6 +176,11 @@ pub trait Progress {
     fn done(&mut self, _summary: &str) {}
     /// A line a person should read (`traces: …`, `note: …`, `warning: …`).
     fn note(&mut self, _line: &str) {}
+    /// The current stage does `total` things and adds to the counter returned as each is
+    /// done (from any thread); a front end may watch it until [`Progress::done`].
+    fn counter(&mut self, _total: u64) -> std::sync::Arc<std::sync::atomic::AtomicUsize> {
+        std::sync::Arc::default()
+    }
 }
 
 /// Progress that nobody watches.
@@ -237,7 +242,8 @@ pub fn run(job: &Job, p: &mut dyn Progress, sink: &mut Sink<'_>) -> anyhow::Resu
         "assessing {} candidate cycles",
         job.options.candidates
     ));
-    let built = stages::build(&population, &job.build_options())?;
+    let counter = p.counter(job.options.candidates as u64);
+    let built = stages::build_counted(&population, &job.build_options(), &counter)?;
     for w in &built.result.warnings {
         p.note(&format!("warning: {}", w.message));
     }

@@ -276,7 +276,17 @@ pub struct Built {
 
 /// Builds the population's representative cycle.
 pub fn build(p: &Population, opts: &BuildOptions) -> anyhow::Result<Built> {
-    let built = drivecycle_cycle::build(&p.members, opts).context("building the cycle")?;
+    build_counted(p, opts, &std::sync::atomic::AtomicUsize::new(0))
+}
+
+/// [`build`], adding to `done` the candidates assessed as the search goes.
+pub fn build_counted(
+    p: &Population,
+    opts: &BuildOptions,
+    done: &std::sync::atomic::AtomicUsize,
+) -> anyhow::Result<Built> {
+    let built =
+        drivecycle_cycle::build_counted(&p.members, opts, done).context("building the cycle")?;
     let mut cycle = built.cycle.clone();
     cycle.name = "built cycle".into();
     // The joined cycle keeps its first micro-trip's clock; a drive cycle starts at 0 s.
