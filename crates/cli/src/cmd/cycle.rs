@@ -593,6 +593,9 @@ fn run_build(a: BuildArgs) -> anyhow::Result<()> {
     }
     // With the cycle on stdout, the text goes to stderr so as not to mix with it.
     if crate::output::is_stdout(&a.output) {
+        if crate::term::level() == crate::term::Level::Quiet {
+            return Ok(());
+        }
         print_build(&mut std::io::stderr().lock(), &r, &population, &a.output)
     } else {
         print_build(&mut std::io::stdout().lock(), &r, &population, &a.output)

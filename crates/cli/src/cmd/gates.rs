@@ -136,7 +136,7 @@ pub fn summarize(input: &str) -> Option<InputSummary> {
 pub fn report_inputs(inputs: &[String]) -> Vec<InputSummary> {
     let out: Vec<InputSummary> = inputs.iter().filter_map(|i| summarize(i)).collect();
     for s in &out {
-        eprintln!("{}", s.line());
+        crate::term::note(&format!("{}", s.line()));
     }
     out
 }
@@ -156,7 +156,7 @@ pub fn screen_population(
         if keep || s.is_driving() {
             kept.push(c);
         } else {
-            eprintln!("note: set aside {}: {}", s.name, s.reason);
+            crate::term::note(&format!("note: set aside {}: {}", s.name, s.reason));
             set_aside.push(s);
         }
     }
@@ -167,10 +167,10 @@ pub fn screen_population(
         );
     }
     if !set_aside.is_empty() {
-        eprintln!(
+        crate::term::note(&format!(
             "note: {} of {n} trace(s) set aside as not road driving (--keep-non-driving keeps them)",
             set_aside.len()
-        );
+        ));
     }
     Ok((kept, set_aside))
 }
@@ -178,6 +178,6 @@ pub fn screen_population(
 /// Prints the warnings on stderr.
 pub fn print_warnings(warnings: &[Warning]) {
     for w in warnings {
-        eprintln!("warning: {}", w.message);
+        crate::term::note(&format!("warning: {}", w.message));
     }
 }

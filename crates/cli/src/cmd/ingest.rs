@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
 use drivecycle_ingest::{
-    apply_privacy, expand_inputs, ingest_paths, stream_path, CleanOptions, CleanReport, ColumnMap,
+    apply_privacy, expand_inputs, ingest_path, stream_path, CleanOptions, CleanReport, ColumnMap,
     Ends, FileOutcome, Format, IngestError, Positions, PrivacyOptions, PrivacyReport, ReadOptions,
     SpeedUnit, StreamOutcome, Trace, TracePoint, TraceSink, DEFAULT_GRID_M, DEFAULT_RADIUS_M,
 };
@@ -363,40 +363,7 @@ impl IngestArgs {
             known_outputs.iter().map(PathBuf::as_path),
         )?;
 
-        // A CSV trace streams from the input to a temporary file, one track per cleaner, in
-        // memory bounded whatever the input's size; MCAP and Parquet output and
-        // `--split-segments` and `--privacy` need the whole trace.
-        let stream = self.format() == OutFormat::Csv && !self.split_segments && privacy.is_none();
-        let mut outcomes: Vec<Outcome> = if stream {
-            let near = if file_mode {
-                self.output.clone()
-            } else {
-                self.output.join("trace.csv")
-            };
-            files
-                .par_iter()
-                .map(|p| {
-                    let mut open = || Ok(Spooled::new(&near));
-                    Outcome::from(stream_path(p, &read, &clean, &mut open))
-                })
-                .collect()
-        } else {
-            ingest_paths(&files, &read, &clean)
-                .into_iter()
-                .map(Outcome::from)
-                .collect()
-        };
-        if let Some(p) = &privacy {
-            for o in &mut outcomes {
-                for t in o.tracks.iter_mut().flatten() {
-                    if let Ok(c) = t {
-                        if let Err(e) = c.scrub(p) {
-                            *t = Err(e);
-                        }
-                    }
-                }
-            }
-        }
+        let outcomes = self.read_all(&files, &read, &clean, privacy.as_ref(), file_mode);
         let mut summary = Summary {
             files: outcomes.len(),
             files_ok: 0,
@@ -570,33 +537,99 @@ impl IngestArgs {
             })?;
         }
 
+        self.finish(&summary, file_mode)
+    }
+
+    /// Reads and cleans every file, in parallel, with a progress bar of files done. A CSV
+    /// trace streams from the input to a temporary file, one track per cleaner, in memory
+    /// bounded whatever the input's size; MCAP and Parquet output and `--split-segments` and
+    /// `--privacy` need the whole trace.
+    fn read_all(
+        &self,
+        files: &[PathBuf],
+        read: &ReadOptions,
+        clean: &CleanOptions,
+        privacy: Option<&PrivacyOptions>,
+        file_mode: bool,
+    ) -> Vec<Outcome> {
+        let stream = self.format() == OutFormat::Csv && !self.split_segments && privacy.is_none();
+        let bar = crate::term::bar(files.len() as u64, "ingest");
+        let mut outcomes: Vec<Outcome> = if stream {
+            let near = if file_mode {
+                self.output.clone()
+            } else {
+                self.output.join("trace.csv")
+            };
+            files
+                .par_iter()
+                .map(|p| {
+                    let mut open = || Ok(Spooled::new(&near));
+                    let o = Outcome::from(stream_path(p, read, clean, &mut open));
+                    bar.inc(1);
+                    o
+                })
+                .collect()
+        } else {
+            files
+                .par_iter()
+                .map(|p| {
+                    let o = Outcome::from(ingest_path(p, read, clean));
+                    bar.inc(1);
+                    o
+                })
+                .collect()
+        };
+        bar.finish_and_clear();
+        if let Some(p) = privacy {
+            for o in &mut outcomes {
+                for t in o.tracks.iter_mut().flatten() {
+                    if let Ok(c) = t {
+                        if let Err(e) = c.scrub(p) {
+                            *t = Err(e);
+                        }
+                    }
+                }
+            }
+        }
+        outcomes
+    }
+
+    /// Prints the summary and turns what failed into the command's outcome: some traces
+    /// written and some not is a partial failure (exit 3), none written a failure.
+    fn finish(&self, summary: &Summary, file_mode: bool) -> anyhow::Result<()> {
         // With the trace on stdout, the summary goes to stderr so as not to mix with it.
         let on_stdout = file_mode && is_stdout(&self.output);
+        let quiet = crate::term::level() == crate::term::Level::Quiet;
         if self.json && !on_stdout {
-            crate::output::print_json(&summary)?;
+            crate::output::print_json(summary)?;
+        } else if on_stdout && quiet {
+            // --quiet: nothing on stderr.
         } else if self.json {
             let mut e = std::io::stderr().lock();
-            serde_json::to_writer_pretty(&mut e, &summary)?;
+            serde_json::to_writer_pretty(&mut e, summary)?;
             writeln!(e)?;
         } else if on_stdout {
-            print_table(&mut std::io::stderr().lock(), &summary)?;
+            print_table(&mut std::io::stderr().lock(), summary)?;
         } else {
-            print_table(&mut std::io::stdout().lock(), &summary)?;
+            print_table(&mut std::io::stdout().lock(), summary)?;
         }
-        if summary.files_failed > 0 {
-            bail!(
+        let failed = if summary.files_failed > 0 {
+            format!(
                 "{} of {} files gave no trace (listed above)",
-                summary.files_failed,
-                summary.files
-            );
-        }
-        if !summary.write_failed.is_empty() {
-            bail!(
+                summary.files_failed, summary.files
+            )
+        } else if !summary.write_failed.is_empty() {
+            format!(
                 "{} trace(s) could not be written (listed above)",
                 summary.write_failed.len()
-            );
+            )
+        } else {
+            return Ok(());
+        };
+        if summary.written.is_empty() {
+            bail!(failed)
         }
-        Ok(())
+        Err(crate::exit::Partial(failed).into())
     }
 
     /// Writes a trace, its report and its segments: all of them or none.

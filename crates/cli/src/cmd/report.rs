@@ -29,6 +29,9 @@ pub struct ReportArgs {
     /// Write only SVG charts, no PNG copies.
     #[arg(long)]
     no_png: bool,
+    /// Print what was written as JSON instead of a line of text.
+    #[arg(long)]
+    json: bool,
 }
 
 impl Commands {
@@ -49,6 +52,14 @@ impl Commands {
         }
         let run = with_rendered(run, &r, &a.dir)?;
         crate::output::write_json(&a.dir.join(files::RUN_JSON), &run)?;
+        if a.json {
+            return crate::output::print_json(&serde_json::json!({
+                "report": a.dir.join(files::REPORT_HTML).display().to_string(),
+                "charts_dir": a.dir.join(files::CHARTS_DIR).display().to_string(),
+                "charts": r.charts.len(),
+                "files": r.files.iter().map(|f| f.path.clone()).collect::<Vec<_>>(),
+            }));
+        }
         println!(
             "wrote {} and {} charts in {}",
             a.dir.join(files::REPORT_HTML).display(),

@@ -4,8 +4,10 @@
 //! this command checks the arguments and the folder, writes the files and prints.
 
 use std::collections::BTreeSet;
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
@@ -14,7 +16,7 @@ use drivecycle_cycle::KMH_PER_MPS;
 use drivecycle_pipeline::folder::{self, OutFile};
 use drivecycle_pipeline::results::RunInfo;
 use drivecycle_pipeline::{files, Done, Job, Progress, RunOptions};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 
 use crate::output::{write_file, write_json};
 
@@ -58,6 +60,9 @@ pub struct RunArgs {
     /// Write only SVG charts, no PNG copies.
     #[arg(long)]
     no_png: bool,
+    /// Print the summary as JSON instead of text.
+    #[arg(long)]
+    json: bool,
 }
 
 impl RunArgs {
@@ -94,34 +99,41 @@ impl Commands {
     }
 }
 
-/// A stage's spinner on stderr; drawn only when stderr is a terminal.
+/// A stage's spinner (or bar, once it says how much it has to do) on stderr.
 struct Stage {
     bar: ProgressBar,
     started: Instant,
+    /// The count the stage adds to, watched by a thread that moves the bar.
+    watch: Option<(Arc<AtomicUsize>, std::thread::JoinHandle<()>)>,
 }
 
-/// The pipeline's progress as spinners, one per stage, and its notes as stderr lines.
+/// The pipeline's progress as spinners and bars, one per stage (drawn only on a terminal,
+/// never with --quiet), and its notes as stderr lines.
 #[derive(Default)]
 struct Spinners {
     stage: Option<Stage>,
 }
 
+impl Spinners {
+    fn stop_watch(s: &mut Stage) {
+        if let Some((count, handle)) = s.watch.take() {
+            s.bar.set_position(count.load(Ordering::Relaxed) as u64);
+            s.bar.finish();
+            let _ = handle.join();
+        }
+    }
+}
+
 impl Progress for Spinners {
     fn start(&mut self, what: &str) {
-        let bar = if std::io::stderr().is_terminal() {
-            ProgressBar::new_spinner()
-        } else {
-            ProgressBar::hidden()
-        };
-        bar.set_style(
-            ProgressStyle::with_template("{spinner} {msg} {elapsed:.dim}")
-                .unwrap_or_else(|_| ProgressStyle::default_spinner()),
-        );
-        bar.set_message(what.to_string());
-        bar.enable_steady_tick(Duration::from_millis(80));
+        if let Some(mut s) = self.stage.take() {
+            Self::stop_watch(&mut s);
+            s.bar.finish_and_clear();
+        }
         self.stage = Some(Stage {
-            bar,
+            bar: crate::term::spinner(what),
             started: Instant::now(),
+            watch: None,
         });
     }
 
@@ -131,22 +143,48 @@ impl Progress for Spinners {
         }
     }
 
-    /// Clears the spinner and leaves a one-line record of the stage on a terminal.
+    /// Turns the stage's spinner into a bar of `total` with count, percentage and time left.
+    fn counter(&mut self, total: u64) -> Arc<AtomicUsize> {
+        let count = Arc::new(AtomicUsize::new(0));
+        let Some(s) = &mut self.stage else {
+            return count;
+        };
+        Self::stop_watch(s);
+        let what = s.bar.message();
+        s.bar.finish_and_clear();
+        s.bar = crate::term::bar(total, &what);
+        let (bar, seen) = (s.bar.clone(), Arc::clone(&count));
+        let handle = std::thread::spawn(move || {
+            while !bar.is_finished() {
+                bar.set_position(seen.load(Ordering::Relaxed) as u64);
+                std::thread::sleep(Duration::from_millis(100));
+            }
+        });
+        s.watch = Some((Arc::clone(&count), handle));
+        count
+    }
+
+    /// Clears the spinner and leaves a one-line record of the stage on a terminal (always
+    /// with --verbose, never with --quiet).
     fn done(&mut self, summary: &str) {
-        if let Some(s) = self.stage.take() {
+        if let Some(mut s) = self.stage.take() {
+            Self::stop_watch(&mut s);
             s.bar.finish_and_clear();
-            if std::io::stderr().is_terminal() {
-                eprintln!(
-                    "  {:<62} {:>6.2} s",
-                    summary,
-                    s.started.elapsed().as_secs_f64()
-                );
+            let line = format!(
+                "  {:<62} {:>6.2} s",
+                summary,
+                s.started.elapsed().as_secs_f64()
+            );
+            if crate::term::draws() {
+                crate::term::note(&line);
+            } else {
+                crate::term::detail(&line);
             }
         }
     }
 
     fn note(&mut self, line: &str) {
-        eprintln!("{line}");
+        crate::term::note(line);
     }
 }
 
@@ -215,8 +253,10 @@ fn write_report(
     p: &mut Spinners,
 ) -> anyhow::Result<(RunInfo, usize)> {
     let back = folder::read(out)?;
+    let mut parts = 0;
     let rendered = drivecycle_pipeline::report::render(&back, png, &mut |name| {
-        p.say(&format!("drawing: {name}"))
+        parts += 1;
+        p.say(&format!("charts and report: part {parts}, {name}"))
     })?;
     for f in &rendered.files {
         write_file(&out.join(&f.path), |w| Ok(w.write_all(&f.bytes)?))?;
@@ -254,7 +294,53 @@ fn run(a: RunArgs) -> anyhow::Result<()> {
     // The user's own files (anything the previous run did not write) are kept.
     staging.swap_into(&dest, &|rel: &Path| !previous.contains(rel))?;
     progress.done(&format!("report: {charts} charts"));
+    if a.json {
+        return crate::output::print_json(&summary_json(&a.output, &done, &info, charts, t0));
+    }
     print_summary(&a.output, &done, &info, charts, t0)
+}
+
+/// `run --json`: the figures of the text summary, in SI-named keys, and the whole simulation
+/// summary.
+fn summary_json(
+    output: &Path,
+    done: &Done,
+    info: &RunInfo,
+    charts: usize,
+    t0: Instant,
+) -> serde_json::Value {
+    let built = &done.built.result;
+    let cycle = &done.built.cycle;
+    serde_json::json!({
+        "output": output.display().to_string(),
+        "report": output.join(files::REPORT_HTML).display().to_string(),
+        "files": info.files.len(),
+        "charts": charts,
+        "seconds": t0.elapsed().as_secs_f64(),
+        "population": {
+            "traces": done.population.members.len(),
+            "distance_m": built.population.distance_m,
+            "duration_s": built.population.duration_s,
+            "microtrips": built.microtrips.len(),
+            "groups": built.groups.groups.len(),
+        },
+        "cycle": {
+            "duration_s": cycle.duration_s(),
+            "distance_m": cycle.distance_m(),
+            "avg_speed_kmh": built.chosen.avg_speed_mps * KMH_PER_MPS,
+            "deviation_pct": built.assessment.score,
+            "candidates": built.candidates_generated,
+        },
+        "vehicle": done.results.vehicle.name,
+        "recommended_gear": done.results.analysis.recommendation.gear,
+        "simulation": done.results.summary,
+        "warnings": built.warnings.iter().map(|w| w.message.clone()).collect::<Vec<_>>(),
+        "failed": done
+            .ingested
+            .failed()
+            .map(|i| serde_json::json!({"input": i.path, "error": i.error}))
+            .collect::<Vec<_>>(),
+    })
 }
 
 /// What a person reads.

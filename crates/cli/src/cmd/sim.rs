@@ -13,6 +13,8 @@ use drivecycle_sim::{
     DEFAULT_VEHICLE_TOML,
 };
 
+use rayon::prelude::*;
+
 use crate::output::{print_json, write_file, write_json};
 
 #[derive(Subcommand)]
@@ -407,7 +409,9 @@ fn run_sim(a: SimArgs) -> anyhow::Result<()> {
         .iter()
         .chain(&a.summary)
         .any(|p| crate::output::is_stdout(p));
-    if to_stdout {
+    if to_stdout && crate::term::level() == crate::term::Level::Quiet {
+        Ok(())
+    } else if to_stdout {
         print_summary(&mut std::io::stderr().lock(), &r.summary, &v)
     } else {
         print_summary(&mut std::io::stdout().lock(), &r.summary, &v)
@@ -601,7 +605,21 @@ fn run_sweep(a: SweepArgs) -> anyhow::Result<()> {
         .map(|c| load_cycle(c))
         .collect::<anyhow::Result<_>>()?;
     let values = param.values(a.from, a.to, a.steps)?;
-    let rows = sweep(&v, param, &values, &cycles)?;
+    // One value at a time on all cores, so the bar moves as each value's runs finish; the
+    // rows come in the order `sweep` gives them (value, then cycle).
+    let bar = crate::term::bar((values.len() * cycles.len()) as u64, "sweep");
+    let rows: Vec<drivecycle_sim::SweepRow> = values
+        .par_iter()
+        .map(|&x| {
+            let r = sweep(&v, param, &[x], &cycles);
+            bar.inc(cycles.len() as u64);
+            r
+        })
+        .collect::<Result<Vec<_>, _>>()?
+        .into_iter()
+        .flatten()
+        .collect();
+    bar.finish_and_clear();
     let name = param.name();
     let header = format!(
         "{name},cycle,qs_max_torque_nm,qs_peak_power_kw,qs_wh_per_km,max_torque_nm,\

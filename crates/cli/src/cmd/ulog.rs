@@ -12,6 +12,10 @@ use drivecycle_ingest::ulog::{log_level_name, pyfmt, ReadOptions, TopicFilter, U
 pub enum Commands {
     /// Read PX4 ULog files: info, parameters, logged messages, CSV export (as pyulog does).
     Ulog {
+        /// Print JSON instead of pyulog's text (info, params, messages) or of the list of
+        /// files written (csv, table, mcap).
+        #[arg(long, global = true)]
+        json: bool,
         #[command(subcommand)]
         cmd: UlogCmd,
     },
@@ -200,21 +204,24 @@ fn hms(us: f64) -> String {
 
 impl Commands {
     pub fn run(self) -> anyhow::Result<()> {
-        let Commands::Ulog { cmd } = self;
+        let Commands::Ulog { json, cmd } = self;
         match cmd {
-            UlogCmd::Info(a) => info(&a),
-            UlogCmd::Params(a) => params(&a),
-            UlogCmd::Messages(a) => messages(&a.file),
-            UlogCmd::Csv(a) => csv(&a),
-            UlogCmd::Table(a) => super::ulog_table::run(&a),
-            UlogCmd::Mcap(a) => mcap(&a),
+            UlogCmd::Info(a) => info(&a, json),
+            UlogCmd::Params(a) => params(&a, json),
+            UlogCmd::Messages(a) => messages(&a.file, json),
+            UlogCmd::Csv(a) => csv(&a, json),
+            UlogCmd::Table(a) => super::ulog_table::run(&a, json),
+            UlogCmd::Mcap(a) => mcap(&a, json),
         }
     }
 }
 
-fn info(a: &InfoArgs) -> anyhow::Result<()> {
+fn info(a: &InfoArgs, json: bool) -> anyhow::Result<()> {
     let data = read(&a.file)?;
     let u = parse(&data, &a.file, TopicFilter::All)?;
+    if json {
+        return crate::output::print_json(&super::ulog_json::info(&u));
+    }
     let mut o = std::io::stdout().lock();
     if u.file_corruption {
         writeln!(o, "Warning: file has data corruption(s)")?;
@@ -290,12 +297,12 @@ fn info(a: &InfoArgs) -> anyhow::Result<()> {
         }
     }
     for w in &u.warnings {
-        eprintln!("warning: {}: {w}", a.file.display());
+        crate::term::note(&format!("warning: {}: {w}", a.file.display()));
     }
     Ok(())
 }
 
-fn params(a: &ParamsArgs) -> anyhow::Result<()> {
+fn params(a: &ParamsArgs, json: bool) -> anyhow::Result<()> {
     let data = read(&a.file)?;
     let u = parse(&data, &a.file, TopicFilter::All)?;
     let mut initial = a.initial;
@@ -318,6 +325,9 @@ fn params(a: &ParamsArgs) -> anyhow::Result<()> {
             u.default_parameters.get(&bit).unwrap_or(&EMPTY)
         }
     };
+    if json {
+        return crate::output::print_json(&super::ulog_json::params(&u, params, initial));
+    }
     let d = &a.delimiter;
     let mut o = std::io::BufWriter::new(std::io::stdout().lock());
     for (k, v) in params {
@@ -342,7 +352,7 @@ fn params(a: &ParamsArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn messages(path: &Path) -> anyhow::Result<()> {
+fn messages(path: &Path, json: bool) -> anyhow::Result<()> {
     let data = read(path)?;
     let u = parse(&data, path, TopicFilter::only(["event"]))?;
     let px4 = matches!(u.info.get("sys_name"), Some((_, v)) if v.as_str() == Some("PX4"));
@@ -356,7 +366,10 @@ fn messages(path: &Path) -> anyhow::Result<()> {
                     .into_iter()
                     .map(|e| (e.timestamp_us, e.level, e.message)),
             ),
-            Err(e) => eprintln!("warning: {}: PX4 events not decoded: {e}", path.display()),
+            Err(e) => crate::term::note(&format!(
+                "warning: {}: PX4 events not decoded: {e}",
+                path.display()
+            )),
         }
     }
     for m in &u.logged_messages {
@@ -368,6 +381,10 @@ fn messages(path: &Path) -> anyhow::Result<()> {
         list.push((m.timestamp_us, log_level_name(m.level), m.text.clone()));
     }
     list.sort_by_key(|m| m.0);
+    if json {
+        let origin = path.display().to_string();
+        return crate::output::print_json(&super::ulog_json::messages(&origin, &list));
+    }
     let mut o = std::io::BufWriter::new(std::io::stdout().lock());
     for (t, level, text) in list {
         // pyulog: int(t / 1000) ms, then h:mm:ss.mmm.
@@ -386,7 +403,7 @@ fn messages(path: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn csv(a: &CsvArgs) -> anyhow::Result<()> {
+fn csv(a: &CsvArgs, json: bool) -> anyhow::Result<()> {
     let filter = match &a.messages {
         Some(m) => TopicFilter::only(m.split(',').map(str::to_string)),
         None => TopicFilter::All,
@@ -404,22 +421,38 @@ fn csv(a: &CsvArgs) -> anyhow::Result<()> {
     } else {
         base
     };
+    let mut written = Vec::new();
     for d in &u.datasets {
         let name = format!("{prefix}_{}_{}.csv", d.name.replace('/', "_"), d.multi_id);
         let path = a.output.join(&name);
-        println!("Writing {} ({} data points)", path.display(), d.len());
+        if !json {
+            println!("Writing {} ({} data points)", path.display(), d.len());
+        }
         crate::output::write_file(&path, |w| {
             pyfmt::write_csv(d, &a.delimiter, w)?;
             Ok(())
         })?;
+        written.push(serde_json::json!({
+            "path": path.display().to_string(),
+            "topic": d.name,
+            "multi_id": d.multi_id,
+            "samples": d.len(),
+        }));
+    }
+    if json {
+        crate::output::print_json(&serde_json::json!({
+            "log": a.file.display().to_string(),
+            "files": written,
+            "damage": u.damage.summary_lines(),
+        }))?;
     }
     for line in u.damage.summary_lines() {
-        eprintln!("warning: {}: {line}", a.file.display());
+        crate::term::note(&format!("warning: {}: {line}", a.file.display()));
     }
     Ok(())
 }
 
-fn mcap(a: &McapArgs) -> anyhow::Result<()> {
+fn mcap(a: &McapArgs, json: bool) -> anyhow::Result<()> {
     use drivecycle_ingest::{McapCompression, McapEncoding, UlogMcapOptions};
     crate::output::guard([a.file.as_path()], [a.output.as_path()])?;
     let opts = UlogMcapOptions {
@@ -447,10 +480,26 @@ fn mcap(a: &McapArgs) -> anyhow::Result<()> {
         Ok(())
     })?;
     let Some(s) = sum else { return Ok(()) };
-    for line in &s.damage {
-        eprintln!("warning: {}: {line}", a.file.display());
+    if json && !crate::output::is_stdout(&a.output) {
+        #[derive(serde::Serialize)]
+        struct Out<'a> {
+            log: String,
+            output: String,
+            seconds: f64,
+            #[serde(flatten)]
+            summary: &'a drivecycle_ingest::UlogMcapSummary,
+        }
+        crate::output::print_json(&Out {
+            log: a.file.display().to_string(),
+            output: a.output.display().to_string(),
+            seconds: start.elapsed().as_secs_f64(),
+            summary: &s,
+        })?;
     }
-    eprintln!(
+    for line in &s.damage {
+        crate::term::note(&format!("warning: {}: {line}", a.file.display()));
+    }
+    crate::term::note(&format!(
         "{} → {}: {} topic channels, {} samples, {} log messages ({} tagged), {} GPS fixes, \
 {} parameter changes, {} dropouts, {} metadata records; {:.1} MB read in {:.2} s",
         a.file.display(),
@@ -465,6 +514,6 @@ fn mcap(a: &McapArgs) -> anyhow::Result<()> {
         s.metadata_records,
         s.bytes_read as f64 / 1e6,
         start.elapsed().as_secs_f64()
-    );
+    ));
     Ok(())
 }

@@ -123,7 +123,7 @@ fn log_us(s: Option<f64>, what: &str) -> anyhow::Result<Option<u64>> {
     }
 }
 
-pub fn run(a: &TableArgs) -> anyhow::Result<()> {
+pub fn run(a: &TableArgs, json: bool) -> anyhow::Result<()> {
     if !(a.rate.is_finite() && a.rate > 0.0) {
         bail!(
             "--rate must be a positive number of rows per second, not {}",
@@ -177,10 +177,10 @@ pub fn run(a: &TableArgs) -> anyhow::Result<()> {
     for c in infos.iter().filter(|c| c.reordered) {
         if !warned.contains(&(&c.topic, c.multi_id)) {
             warned.push((&c.topic, c.multi_id));
-            eprintln!(
+            crate::term::note(&format!(
                 "warning: {origin}: samples of `{}` instance {} are not in time order; the table takes them sorted by timestamp",
                 c.topic, c.multi_id
-            );
+            ));
         }
     }
     let grid = table::grid(
@@ -207,7 +207,7 @@ pub fn run(a: &TableArgs) -> anyhow::Result<()> {
         &sidecar,
         sidecar_path.as_deref(),
     )?;
-    if sidecar_path.is_none() {
+    if sidecar_path.is_none() && crate::term::level() > crate::term::Level::Quiet {
         let mut e = std::io::stderr().lock();
         for c in &sidecar.columns {
             let m = match c.method {
@@ -218,7 +218,21 @@ pub fn run(a: &TableArgs) -> anyhow::Result<()> {
         }
     }
     for line in u.damage.summary_lines() {
-        eprintln!("warning: {origin}: {line}");
+        crate::term::note(&format!("warning: {origin}: {line}"));
+    }
+    if json && !stdout {
+        #[derive(serde::Serialize)]
+        struct Out<'a> {
+            output: String,
+            columns_json: Option<String>,
+            #[serde(flatten)]
+            table: &'a Sidecar,
+        }
+        crate::output::print_json(&Out {
+            output: a.output.display().to_string(),
+            columns_json: sidecar_path.as_ref().map(|p| p.display().to_string()),
+            table: &sidecar,
+        })?;
     }
     Ok(())
 }

@@ -22,6 +22,10 @@ pub struct ImportArgs {
     /// The vehicle file to write (TOML); stdout when absent.
     #[arg(short, long, value_name = "FILE.toml")]
     output: Option<PathBuf>,
+    /// Print the imported vehicle and the mapping notes as JSON (the TOML still goes to
+    /// --output when given).
+    #[arg(long)]
+    json: bool,
 }
 
 impl Action {
@@ -45,7 +49,16 @@ impl Action {
                 crate::output::guard([a.file.as_path()], [p.as_path()])?;
                 crate::output::write_file(p, |w| Ok(w.write_all(out.as_bytes())?))?
             }
+            None if a.json => {}
             None => std::io::stdout().lock().write_all(out.as_bytes())?,
+        }
+        if a.json {
+            return crate::output::print_json(&serde_json::json!({
+                "input": origin,
+                "output": a.output.as_ref().map(|p| p.display().to_string()),
+                "notes": imp.notes,
+                "vehicle": imp.vehicle,
+            }));
         }
         Ok(())
     }

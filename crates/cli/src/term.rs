@@ -1,0 +1,90 @@
+//! What the commands say on stderr besides errors: notes and warnings, progress bars and
+//! spinners. `--quiet` silences all of it, `--verbose` adds each stage's record even when
+//! stderr is not a terminal; bars and spinners are drawn only on a terminal.
+
+use std::io::IsTerminal;
+use std::sync::atomic::{AtomicU8, Ordering};
+use std::time::Duration;
+
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// How much the commands say on stderr.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Debug)]
+pub enum Level {
+    /// Errors only.
+    Quiet = 0,
+    /// Notes, warnings and (on a terminal) progress.
+    Normal = 1,
+    /// Also each stage's record and timings, terminal or not.
+    Verbose = 2,
+}
+
+static LEVEL: AtomicU8 = AtomicU8::new(Level::Normal as u8);
+
+/// Sets the level for the rest of the process (from `--quiet` / `--verbose`).
+pub fn set_level(l: Level) {
+    LEVEL.store(l as u8, Ordering::Relaxed);
+}
+
+pub fn level() -> Level {
+    match LEVEL.load(Ordering::Relaxed) {
+        0 => Level::Quiet,
+        1 => Level::Normal,
+        _ => Level::Verbose,
+    }
+}
+
+/// A note or warning on stderr, unless `--quiet`.
+pub fn note(line: &str) {
+    if level() > Level::Quiet {
+        eprintln!("{line}");
+    }
+}
+
+/// A line on stderr only with `--verbose`.
+pub fn detail(line: &str) {
+    if level() >= Level::Verbose {
+        eprintln!("{line}");
+    }
+}
+
+/// True when progress is drawn: stderr is a terminal and not `--quiet`.
+pub fn draws() -> bool {
+    level() > Level::Quiet && std::io::stderr().is_terminal()
+}
+
+/// A bar of `total` steps with count, percentage and time left; hidden unless [`draws`].
+pub fn bar(total: u64, what: &str) -> ProgressBar {
+    let b = if draws() {
+        ProgressBar::new(total)
+    } else {
+        ProgressBar::hidden()
+    };
+    b.set_style(
+        ProgressStyle::with_template(
+            "{msg} [{bar:30}] {human_pos}/{human_len} {percent:>3}% {elapsed} elapsed, {eta} left",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    b.set_message(what.to_string());
+    b.enable_steady_tick(Duration::from_millis(200));
+    b
+}
+
+/// A spinner for work of unknown length, with a count of what is done; hidden unless
+/// [`draws`].
+pub fn spinner(what: &str) -> ProgressBar {
+    let b = if draws() {
+        ProgressBar::new_spinner()
+    } else {
+        ProgressBar::hidden()
+    };
+    b.set_style(
+        ProgressStyle::with_template("{spinner} {msg} {elapsed:.dim}")
+            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+    );
+    b.set_message(what.to_string());
+    b.enable_steady_tick(Duration::from_millis(80));
+    b
+}
