@@ -13,6 +13,7 @@ mod privacy;
 mod report;
 mod sim;
 mod stream;
+mod terminal;
 mod trace;
 mod ulog;
 mod ulog_mcap;

@@ -971,32 +971,16 @@ fn display_list(p: &[PathBuf]) -> String {
         .join(", ")
 }
 
+/// The label column of the summary; the figures take the other 66 of 80 columns.
+const LABEL_W: usize = 14;
+
+/// The summary as a table that fits 80 columns: a label longer than its column gets a line of
+/// its own above the figures, the output path goes on the line below them, and messages wrap.
 fn print_table(out: &mut impl Write, s: &Summary) -> anyhow::Result<()> {
-    let labels: Vec<String> = s
-        .written
-        .iter()
-        .map(|w| {
-            let name = Path::new(&w.input)
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_else(|| w.input.clone());
-            if w.part.is_empty() {
-                name
-            } else {
-                format!("{name} {}", w.part)
-            }
-        })
-        .collect();
-    let width = labels
-        .iter()
-        .map(|l| l.chars().count())
-        .max()
-        .unwrap_or(5)
-        .max(5);
     if !s.written.is_empty() {
         writeln!(
             out,
-            "{:<width$} {:>6} {:>7} {:>4} {:>6} {:>8} {:>8} {:>7} {:>7} {:>6}  output",
+            "{:<LABEL_W$} {:>7} {:>7} {:>4} {:>6} {:>7} {:>7} {:>7} {:>6} {:>6}",
             "input",
             "fixes",
             "dropped",
@@ -1009,10 +993,25 @@ fn print_table(out: &mut impl Write, s: &Summary) -> anyhow::Result<()> {
             "capped"
         )?;
     }
-    for (w, label) in s.written.iter().zip(&labels) {
+    for w in &s.written {
+        let name = Path::new(&w.input)
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| w.input.clone());
+        let label = if w.part.is_empty() {
+            name
+        } else {
+            format!("{name} {}", w.part)
+        };
+        let label = if label.chars().count() > LABEL_W {
+            wrap(out, &label, "")?;
+            String::new()
+        } else {
+            label
+        };
         writeln!(
             out,
-            "{:<width$} {:>6} {:>7} {:>4} {:>6} {:>8} {:>8.2} {:>7.1} {:>6.1}% {:>6}  {}",
+            "{:<LABEL_W$} {:>7} {:>7} {:>4} {:>6} {:>7} {:>7.2} {:>7.1} {:>5.1}% {:>6}",
             label,
             w.fixes_read,
             w.fixes_dropped,
@@ -1023,25 +1022,24 @@ fn print_table(out: &mut impl Write, s: &Summary) -> anyhow::Result<()> {
             w.max_speed_kmh,
             100.0 * w.filled_share,
             w.speeds_capped,
-            w.output
         )?;
+        wrap(out, &format!("→ {}", w.output), "  ")?;
         if let (Some(sec), Some(m)) = (w.privacy_removed_s, w.privacy_removed_m) {
-            writeln!(
-                out,
-                "{:<width$} privacy: {sec:.0} s and {:.2} km removed at the segments' ends",
-                "",
+            let line = format!(
+                "privacy: {sec:.0} s and {:.2} km removed at the segments' ends",
                 m / 1000.0
-            )?;
+            );
+            wrap(out, &line, "  ")?;
         }
     }
     for f in &s.skipped_tracks {
-        writeln!(out, "skipped: {}", f.error)?;
+        wrap(out, &format!("skipped: {}", f.error), "")?;
     }
     for f in &s.failed {
-        writeln!(out, "FAILED: {}", f.error)?;
+        wrap(out, &format!("FAILED: {}", f.error), "")?;
     }
     for f in &s.write_failed {
-        writeln!(out, "NOT WRITTEN: {}: {}", f.input, f.error)?;
+        wrap(out, &format!("NOT WRITTEN: {}: {}", f.input, f.error), "")?;
     }
     writeln!(
         out,
@@ -1056,4 +1054,35 @@ fn print_table(out: &mut impl Write, s: &Summary) -> anyhow::Result<()> {
         writeln!(out, "{} traces could not be written", s.write_failed.len())?;
     }
     Ok(())
+}
+
+/// Writes `text` after `indent` in lines of at most 80 columns: broken at spaces where it can,
+/// inside a word (a long path) where it must; continuation lines are indented two more.
+fn wrap(out: &mut impl Write, text: &str, indent: &str) -> std::io::Result<()> {
+    const WIDTH: usize = 80;
+    let mut first = true;
+    let mut rest: Vec<char> = text.chars().collect();
+    loop {
+        let lead = if first {
+            indent.to_string()
+        } else {
+            format!("{indent}  ")
+        };
+        let room = WIDTH.saturating_sub(lead.chars().count()).max(20);
+        if rest.len() <= room {
+            let line: String = rest.iter().collect();
+            return writeln!(out, "{lead}{line}");
+        }
+        let cut = rest
+            .get(..=room)
+            .and_then(|w| w.iter().rposition(|&c| c == ' '))
+            .filter(|&k| k > 0)
+            .unwrap_or(room);
+        let line: String = rest.drain(..cut).collect();
+        writeln!(out, "{lead}{}", line.trim_end())?;
+        while rest.first() == Some(&' ') {
+            rest.remove(0);
+        }
+        first = false;
+    }
 }
