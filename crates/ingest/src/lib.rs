@@ -12,6 +12,7 @@ mod gpx;
 mod mcap;
 mod nmea;
 mod privacy;
+pub mod quality;
 mod trace;
 pub mod ulog;
 #[cfg(feature = "mcap")]
