@@ -17,6 +17,7 @@
 
 mod analysis;
 pub mod components;
+pub mod csv;
 mod error;
 pub mod fastsim;
 mod forward;

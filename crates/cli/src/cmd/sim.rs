@@ -425,38 +425,7 @@ fn write_steps_mcap(path: &Path, steps: &[drivecycle_sim::Step]) -> anyhow::Resu
 }
 
 fn write_steps(path: &Path, steps: &[drivecycle_sim::Step]) -> anyhow::Result<()> {
-    write_file(path, |w| {
-        writeln!(
-            w,
-            "time_s,target_speed_kmh,speed_kmh,gear,motor_speed_rpm,torque_nm,motor_power_kw,\
-             motor_loss_kw,battery_power_kw,current_a,terminal_voltage_v,soc_pct,\
-             energy_out_kwh,energy_regen_kwh,open_circuit_voltage_v,cell_temperature_c"
-        )?;
-        for s in steps {
-            writeln!(
-                w,
-                "{},{:.4},{:.4},{},{:.2},{:.3},{:.4},{:.4},{:.4},{:.3},{:.3},{:.5},{:.6},{:.6},\
-                 {:.4},{:.3}",
-                s.time_s,
-                s.target_speed_kmh,
-                s.speed_kmh,
-                s.gear,
-                s.motor_speed_rpm,
-                s.torque_nm,
-                s.motor_power_kw,
-                s.motor_loss_kw,
-                s.battery_power_kw,
-                s.current_a,
-                s.terminal_voltage_v,
-                s.soc_pct,
-                s.energy_out_kwh,
-                s.energy_regen_kwh,
-                s.open_circuit_voltage_v,
-                s.cell_temperature_c
-            )?;
-        }
-        Ok(())
-    })
+    write_file(path, |w| Ok(drivecycle_sim::csv::write_steps(w, steps)?))
 }
 
 fn opt_km(x: Option<f64>) -> String {
@@ -621,33 +590,8 @@ fn run_sweep(a: SweepArgs) -> anyhow::Result<()> {
         .collect();
     bar.finish_and_clear();
     let name = param.name();
-    let header = format!(
-        "{name},cycle,qs_max_torque_nm,qs_peak_power_kw,qs_wh_per_km,max_torque_nm,\
-         peak_motor_power_kw,wh_per_km,soc_final_pct,range_soc_km,max_discharge_current_a"
-    );
-    let opt = |x: Option<f64>| x.map_or(String::new(), |r| format!("{r:.2}"));
     if let Some(p) = &a.out {
-        write_file(p, |w| {
-            writeln!(w, "{header}")?;
-            for r in &rows {
-                writeln!(
-                    w,
-                    "{},{},{:.3},{:.4},{:.3},{:.3},{:.4},{:.3},{:.4},{},{:.2}",
-                    r.value,
-                    r.cycle,
-                    r.qs_max_torque_nm,
-                    r.qs_peak_power_kw,
-                    r.qs_wh_per_km,
-                    r.max_torque_nm,
-                    r.peak_motor_power_kw,
-                    r.wh_per_km,
-                    r.soc_final_pct,
-                    opt(r.range_soc_km),
-                    r.max_discharge_current_a
-                )?;
-            }
-            Ok(())
-        })?;
+        write_file(p, |w| Ok(drivecycle_sim::csv::write_sweep(w, name, &rows)?))?;
     }
     if a.json {
         #[derive(serde::Serialize)]
