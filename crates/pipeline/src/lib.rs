@@ -20,6 +20,7 @@
 //! ```
 #![forbid(unsafe_code)]
 
+pub mod checks;
 pub mod files;
 pub mod folder;
 pub mod mcap;

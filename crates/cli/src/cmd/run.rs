@@ -3,19 +3,17 @@
 //! it, and write every result and the report into DIR. The job is `drivecycle_pipeline::run`;
 //! this command checks the arguments and the folder, writes the files and prints.
 
-use std::collections::BTreeSet;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use anyhow::Context;
 use clap::{Args, Subcommand};
 use drivecycle_cycle::KMH_PER_MPS;
 use drivecycle_pipeline::folder::{self, OutFile};
 use drivecycle_pipeline::results::RunInfo;
-use drivecycle_pipeline::{files, Done, Job, Progress, RunOptions};
+use drivecycle_pipeline::{checks, files, Done, Job, Progress, RunOptions};
 use indicatif::ProgressBar;
 
 use crate::output::{write_file, write_json};
@@ -188,60 +186,6 @@ impl Progress for Spinners {
     }
 }
 
-/// The results folder `-o` names: a symlink to a folder is followed (the link stays), and a
-/// path that is something other than a folder is refused.
-fn results_dir(p: &Path) -> anyhow::Result<PathBuf> {
-    match std::fs::symlink_metadata(p) {
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(p.to_path_buf()),
-        Err(e) => Err(e).with_context(|| format!("looking at {}", p.display())),
-        Ok(m) if m.is_dir() => Ok(p.to_path_buf()),
-        Ok(m) if m.file_type().is_symlink() && p.is_dir() => {
-            std::fs::canonicalize(p).with_context(|| format!("following the link {}", p.display()))
-        }
-        Ok(_) => anyhow::bail!(
-            "{} exists and is not a folder; `run -o` names a results folder",
-            p.display()
-        ),
-    }
-}
-
-/// Refuses a run that would replace an input (a log or the vehicle file that is a file of the
-/// previous run in DIR) or a file of the user's (one with the name of a file this run writes),
-/// now rather than after the work.
-fn check_folder(
-    job: &Job,
-    shown: &Path,
-    dest: &Path,
-    previous: &BTreeSet<PathBuf>,
-) -> anyhow::Result<()> {
-    if let Ok(real_dest) = std::fs::canonicalize(dest) {
-        for p in job.inputs.iter().chain(&job.vehicle_path) {
-            let real = std::fs::canonicalize(p).unwrap_or_else(|_| p.clone());
-            if let Ok(rel) = real.strip_prefix(&real_dest) {
-                if previous.contains(rel) {
-                    anyhow::bail!(
-                        "refusing to run on {}: it is a file of the previous run in {}, which \
-                         this run replaces; copy it elsewhere first",
-                        p.display(),
-                        shown.display()
-                    );
-                }
-            }
-        }
-    }
-    for name in files::FIXED {
-        let p = dest.join(name);
-        if !previous.contains(Path::new(name)) && std::fs::symlink_metadata(&p).is_ok() {
-            anyhow::bail!(
-                "{} is not a file of an earlier drivecycle run (no run.json lists it), and this \
-                 run writes a file of that name; move it or choose another output folder",
-                p.display()
-            );
-        }
-    }
-    Ok(())
-}
-
 /// Draws the report from the folder as written (so that `drivecycle report` gives the same
 /// bytes), then writes run.json with the manifest of `data` and the report. Returns run.json
 /// and the number of charts.
@@ -274,9 +218,9 @@ fn run(a: RunArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
     // Every input is checked before anything is written.
     let job = Job::new(&a.logs, a.vehicle.as_deref(), a.options()?)?;
-    let dest = results_dir(&a.output)?;
+    let dest = checks::results_dir(&a.output)?;
     let previous = folder::previous_run(&dest)?;
-    check_folder(&job, &a.output, &dest, &previous)?;
+    checks::check_folder(&job, &a.output, &dest, &previous)?;
     let _lock = crate::output::DirLock::take(&dest)?;
     // Everything is written here and swapped into DIR at the end, so DIR holds the previous
     // run until this one is complete.
