@@ -190,6 +190,16 @@ pub struct IngestArgs {
     json: bool,
 }
 
+/// Where `ingest` writes (see `IngestArgs::plan`).
+struct Plan {
+    /// The extension of the trace files.
+    ext: &'static str,
+    /// One named input file and an output that looks like a file: write exactly there.
+    file_mode: bool,
+    /// Into a folder, Parquet is one partitioned table and one reports table.
+    table: bool,
+}
+
 /// One written trace, for the summary.
 #[derive(serde::Serialize)]
 struct Written {
@@ -326,43 +336,11 @@ impl IngestArgs {
         if files.is_empty() {
             bail!("no GPS files in {}", display_list(&self.inputs));
         }
-        let ext = match self.format() {
-            OutFormat::Csv => "csv",
-            OutFormat::Parquet => "parquet",
-            OutFormat::Mcap => "mcap",
-        };
-        // One named input file and an output that looks like a file: write exactly there.
-        let file_mode = self.inputs.len() == 1
-            && !self.inputs[0].is_dir()
-            && !self.output.is_dir()
-            && (self.output.extension().is_some()
-                || is_stdout(&self.output)
-                || crate::output::is_stream(&self.output));
-        // Into a folder, Parquet is one partitioned table and one reports table.
-        let table = !file_mode && self.format() == OutFormat::Parquet;
-        if table && self.split_segments {
-            bail!("--split-segments does not apply to a Parquet folder: each trace's segments are its rows with the same `segment`, one table for all");
-        }
-        if !file_mode && self.report.is_some() {
-            bail!("--report names one report file; with several inputs or an output folder each trace gets `<name>.report.json`");
-        }
-        // The trace on stdout has no report beside it unless --report names one.
-        // Nor does a device or FIFO (`-o /dev/null`: no `/dev/null.report.json`).
-        let report_beside = |out: &Path| {
-            (!is_stdout(out) && !crate::output::is_stream(out)).then(|| report_path(out))
-        };
-        let known_outputs: Vec<PathBuf> = if file_mode {
-            std::iter::once(self.output.clone())
-                .chain(self.report.clone().or_else(|| report_beside(&self.output)))
-                .collect()
-        } else {
-            Vec::new()
-        };
-        crate::output::guard(
-            files.iter().map(PathBuf::as_path),
-            known_outputs.iter().map(PathBuf::as_path),
-        )?;
-
+        let Plan {
+            ext,
+            file_mode,
+            table,
+        } = self.plan(&files)?;
         let outcomes = self.read_all(&files, &read, &clean, privacy.as_ref(), file_mode);
         let mut summary = Summary {
             files: outcomes.len(),
@@ -464,45 +442,7 @@ impl IngestArgs {
                         (out, Some(rep))
                     }
                 };
-                let (samples, segments, duration_s, distance_m, max_speed_kmh, filled_share) =
-                    match (&c.privacy, &c.body) {
-                        (Some(_), Body::Whole(t)) => figures(t),
-                        _ => (
-                            c.report.samples,
-                            c.report.segments.len(),
-                            c.report.duration_s,
-                            c.report.distance_m,
-                            c.report.max_speed_kmh,
-                            c.report.filled_share,
-                        ),
-                    };
-                let written = Written {
-                    input: input.clone(),
-                    // The track's label only tells tracks of one file apart.
-                    part: if single {
-                        String::new()
-                    } else {
-                        c.part.clone()
-                    },
-                    output: out.display().to_string(),
-                    report: match &rep {
-                        Some(r) => r.display().to_string(),
-                        None if table => self.output.join(REPORTS_FILE).display().to_string(),
-                        None => String::new(),
-                    },
-                    samples,
-                    segments,
-                    duration_s,
-                    distance_km: distance_m / 1000.0,
-                    max_speed_kmh,
-                    filled_share,
-                    fixes_read: c.report.fixes_read,
-                    fixes_dropped: c.report.dropped.total(),
-                    privacy_removed_s: c.privacy.as_ref().map(|p| p.removed_s),
-                    privacy_removed_m: c.privacy.as_ref().map(|p| p.removed_m),
-                    gaps_split: c.report.gaps.split.count,
-                    speeds_capped: c.report.speeds_capped,
-                };
+                let written = self.written(&c, &input, single, &out, rep.as_deref(), table);
                 let source = out
                     .parent()
                     .and_then(|p| p.file_name())
@@ -538,6 +478,98 @@ impl IngestArgs {
         }
 
         self.finish(&summary, file_mode)
+    }
+
+    /// Where the traces go: one named file, or a folder (of CSV or MCAP files, or one
+    /// partitioned Parquet table); refuses flags that do not apply and outputs that are inputs.
+    fn plan(&self, files: &[PathBuf]) -> anyhow::Result<Plan> {
+        let ext = match self.format() {
+            OutFormat::Csv => "csv",
+            OutFormat::Parquet => "parquet",
+            OutFormat::Mcap => "mcap",
+        };
+        // One named input file and an output that looks like a file: write exactly there.
+        let file_mode = self.inputs.len() == 1
+            && !self.inputs[0].is_dir()
+            && !self.output.is_dir()
+            && (self.output.extension().is_some()
+                || is_stdout(&self.output)
+                || crate::output::is_stream(&self.output));
+        // Into a folder, Parquet is one partitioned table and one reports table.
+        let table = !file_mode && self.format() == OutFormat::Parquet;
+        if table && self.split_segments {
+            bail!("--split-segments does not apply to a Parquet folder: each trace's segments are its rows with the same `segment`, one table for all");
+        }
+        if !file_mode && self.report.is_some() {
+            bail!("--report names one report file; with several inputs or an output folder each trace gets `<name>.report.json`");
+        }
+        let known_outputs: Vec<PathBuf> = if file_mode {
+            std::iter::once(self.output.clone())
+                .chain(self.report.clone().or_else(|| report_beside(&self.output)))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        crate::output::guard(
+            files.iter().map(PathBuf::as_path),
+            known_outputs.iter().map(PathBuf::as_path),
+        )?;
+        Ok(Plan {
+            ext,
+            file_mode,
+            table,
+        })
+    }
+
+    /// The summary's line of a trace about to be written to `out` (and `rep`).
+    fn written(
+        &self,
+        c: &Track,
+        input: &str,
+        single: bool,
+        out: &Path,
+        rep: Option<&Path>,
+        table: bool,
+    ) -> Written {
+        let (samples, segments, duration_s, distance_m, max_speed_kmh, filled_share) =
+            match (&c.privacy, &c.body) {
+                (Some(_), Body::Whole(t)) => figures(t),
+                _ => (
+                    c.report.samples,
+                    c.report.segments.len(),
+                    c.report.duration_s,
+                    c.report.distance_m,
+                    c.report.max_speed_kmh,
+                    c.report.filled_share,
+                ),
+            };
+        Written {
+            input: input.to_string(),
+            // The track's label only tells tracks of one file apart.
+            part: if single {
+                String::new()
+            } else {
+                c.part.clone()
+            },
+            output: out.display().to_string(),
+            report: match rep {
+                Some(r) => r.display().to_string(),
+                None if table => self.output.join(REPORTS_FILE).display().to_string(),
+                None => String::new(),
+            },
+            samples,
+            segments,
+            duration_s,
+            distance_km: distance_m / 1000.0,
+            max_speed_kmh,
+            filled_share,
+            fixes_read: c.report.fixes_read,
+            fixes_dropped: c.report.dropped.total(),
+            privacy_removed_s: c.privacy.as_ref().map(|p| p.removed_s),
+            privacy_removed_m: c.privacy.as_ref().map(|p| p.removed_m),
+            gaps_split: c.report.gaps.split.count,
+            speeds_capped: c.report.speeds_capped,
+        }
     }
 
     /// Reads and cleans every file, in parallel, with a progress bar of files done. A CSV
@@ -935,6 +967,12 @@ fn with_part(p: &Path, part: &str) -> PathBuf {
         None => format!("{stem}.{}", slug(part)),
     };
     p.with_file_name(name)
+}
+
+/// The report beside a trace: none for stdout (unless --report names one), nor for a device or
+/// FIFO (`-o /dev/null`: no `/dev/null.report.json`).
+fn report_beside(out: &Path) -> Option<PathBuf> {
+    (!is_stdout(out) && !crate::output::is_stream(out)).then(|| report_path(out))
 }
 
 /// `trace.csv` → `trace.report.json`.
