@@ -10,7 +10,7 @@ pub use drivecycle_ingest::quality::{summarize, InputSummary};
 pub fn report_inputs(inputs: &[String]) -> Vec<InputSummary> {
     let out: Vec<InputSummary> = inputs.iter().filter_map(|i| summarize(i)).collect();
     for s in &out {
-        crate::term::note(&format!("{}", s.line()));
+        crate::term::note(&s.line());
     }
     out
 }
