@@ -62,7 +62,8 @@ pub fn bar(total: u64, what: &str) -> ProgressBar {
     };
     b.set_style(
         ProgressStyle::with_template(
-            "{msg} [{bar:30}] {human_pos}/{human_len} {percent:>3}% {elapsed} elapsed, {eta} left",
+            // The bar takes what the terminal's width leaves, so the line never wraps.
+            "{msg} [{wide_bar}] {human_pos}/{human_len} {percent:>3}% {eta} left",
         )
         .unwrap_or_else(|_| ProgressStyle::default_bar())
         .progress_chars("=> "),

@@ -181,8 +181,12 @@ impl Progress for Spinners {
         }
     }
 
+    /// A line above the stage's bar or spinner, which is redrawn below it.
     fn note(&mut self, line: &str) {
-        crate::term::note(line);
+        match &self.stage {
+            Some(s) => s.bar.suspend(|| crate::term::note(line)),
+            None => crate::term::note(line),
+        }
     }
 }
 
