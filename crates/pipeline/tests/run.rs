@@ -234,7 +234,7 @@ fn the_report_has_every_section_from_the_typed_results() {
 #[test]
 fn the_crates_depend_only_downwards() {
     let layer = |c: &str| match c {
-        "ulog" | "trace" | "report" => 0,
+        "ulog" | "trace" | "report" | "output" => 0,
         "cycle" => 1,
         "ingest" | "sim" => 2,
         "pipeline" => 3,
