@@ -111,23 +111,37 @@ fn info_json(v: &InfoValue) -> J {
     }
 }
 
-/// Compares a log read by us with pyulog's summary.json; returns every mismatch.
-fn compare_summary(u: &Ulog, s: &J) -> Vec<String> {
-    let bad = std::cell::RefCell::new(Vec::new());
-    // serde_json's default float parser may misround the last bit of a 17-digit number, so
-    // floats from the JSON compare within 4 ulp; the sums themselves are exact (fsum).
-    let close = |a: &J, b: &J| match (a.as_f64(), b.as_f64()) {
+/// Mismatches against pyulog, gathered.
+#[derive(Default)]
+struct Mismatches(std::cell::RefCell<Vec<String>>);
+
+impl Mismatches {
+    fn eq(&self, what: &str, ours: J, theirs: &J) {
+        if !close(&ours, theirs) {
+            self.push(format!("{what}: ours {ours}, pyulog {theirs}"));
+        }
+    }
+
+    fn push(&self, line: String) {
+        self.0.borrow_mut().push(line);
+    }
+}
+
+/// serde_json's default float parser may misround the last bit of a 17-digit number, so floats
+/// from the JSON compare within 4 ulp; the sums themselves are exact (fsum).
+fn close(a: &J, b: &J) -> bool {
+    match (a.as_f64(), b.as_f64()) {
         (Some(x), Some(y)) if a.is_f64() || b.is_f64() => {
             x == y || (x - y).abs() <= 4.0 * f64::EPSILON * x.abs().max(y.abs())
         }
         _ => a == b,
-    };
-    let eq = |what: &str, ours: J, theirs: &J| {
-        if !close(&ours, theirs) {
-            bad.borrow_mut()
-                .push(format!("{what}: ours {ours}, pyulog {theirs}"));
-        }
-    };
+    }
+}
+
+/// Compares a log read by us with pyulog's summary.json; returns every mismatch.
+fn compare_summary(u: &Ulog, s: &J) -> Vec<String> {
+    let m = Mismatches::default();
+    let eq = |what: &str, ours: J, theirs: &J| m.eq(what, ours, theirs);
     eq(
         "ulog_file_version",
         J::from(u.file_version),
@@ -235,6 +249,13 @@ fn compare_summary(u: &Ulog, s: &J) -> Vec<String> {
         J::from(u.formats.len()),
         &s["n_message_formats"],
     );
+    compare_formats_and_topics(u, s, &m);
+    m.0.into_inner()
+}
+
+/// The formats, topics and GPS checksums of pyulog's summary.json against ours.
+fn compare_formats_and_topics(u: &Ulog, s: &J, m: &Mismatches) {
+    let eq = |what: &str, ours: J, theirs: &J| m.eq(what, ours, theirs);
     let mf: serde_json::Map<String, J> = u
         .formats
         .iter()
@@ -270,8 +291,7 @@ fn compare_summary(u: &Ulog, s: &J) -> Vec<String> {
         let name = c["name"].as_str().unwrap_or_default();
         let mid = c["multi_id"].as_u64().unwrap_or(0) as u8;
         let Some(d) = u.dataset(name, mid) else {
-            bad.borrow_mut()
-                .push(format!("gps_checksums: no dataset {name}[{mid}]"));
+            m.push(format!("gps_checksums: no dataset {name}[{mid}]"));
             continue;
         };
         eq(&format!("{name} count"), J::from(d.len()), &c["count"]);
@@ -283,7 +303,7 @@ fn compare_summary(u: &Ulog, s: &J) -> Vec<String> {
         );
         for (field, want) in c["sums"].as_object().into_iter().flatten() {
             let Some(f) = d.layout.field(field) else {
-                bad.borrow_mut().push(format!("{name}: no field {field}"));
+                m.push(format!("{name}: no field {field}"));
                 continue;
             };
             let vals = d.column(field).unwrap_or_default();
@@ -299,7 +319,7 @@ fn compare_summary(u: &Ulog, s: &J) -> Vec<String> {
                     .map(i128::from)
                     .or(exact.as_u64().map(i128::from));
                 if Some(sum) != theirs {
-                    bad.borrow_mut().push(format!(
+                    m.push(format!(
                         "{name}.{field} exact_int_sum: ours {sum}, pyulog {exact}"
                     ));
                 }
@@ -321,9 +341,7 @@ fn compare_summary(u: &Ulog, s: &J) -> Vec<String> {
                 match want["fsum"].as_f64() {
                     Some(t) if close(&J::from(ours), &J::from(t)) => {}
                     None if ours.is_nan() => {}
-                    t => bad
-                        .borrow_mut()
-                        .push(format!("{name}.{field} fsum: ours {ours:?}, pyulog {t:?}")),
+                    t => m.push(format!("{name}.{field} fsum: ours {ours:?}, pyulog {t:?}")),
                 }
                 let min = finite.iter().copied().fold(f64::INFINITY, f64::min);
                 let max = finite.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -334,7 +352,6 @@ fn compare_summary(u: &Ulog, s: &J) -> Vec<String> {
             }
         }
     }
-    bad.into_inner()
 }
 
 fn read_json(p: &Path) -> J {

@@ -409,6 +409,12 @@ fn check_the_rest(u: &Ulog<'_>, r: &Read, name: &str) {
         }
     }
 
+    check_metadata(u, r, name);
+}
+
+/// The metadata records (info, parameters initial, changed and default, the file record)
+/// against the ULog reader.
+fn check_metadata(u: &Ulog<'_>, r: &Read, name: &str) {
     // Metadata: info, parameters (initial, changed, defaults), the file record.
     let md = &r.metadata;
     let strs =
