@@ -10,6 +10,7 @@ mod gpscsv;
 mod gpx;
 #[cfg(feature = "mcap")]
 mod mcap;
+pub mod names;
 mod nmea;
 mod privacy;
 pub mod quality;
