@@ -10,8 +10,10 @@ mod gpscsv;
 mod gpx;
 #[cfg(feature = "mcap")]
 mod mcap;
+pub mod names;
 mod nmea;
 mod privacy;
+pub mod quality;
 mod trace;
 pub mod ulog;
 #[cfg(feature = "mcap")]

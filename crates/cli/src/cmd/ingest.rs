@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
 use drivecycle_ingest::{
-    apply_privacy, expand_inputs, ingest_paths, stream_path, CleanOptions, CleanReport, ColumnMap,
+    apply_privacy, expand_inputs, ingest_path, stream_path, CleanOptions, CleanReport, ColumnMap,
     FileOutcome, Format, IngestError, PrivacyOptions, PrivacyReport, ReadOptions, SpeedUnit,
     StreamOutcome, Trace, TracePoint, TraceSink,
 };
@@ -152,6 +152,16 @@ pub struct IngestArgs {
     json: bool,
 }
 
+/// Where `ingest` writes (see `IngestArgs::plan`).
+struct Plan {
+    /// The extension of the trace files.
+    ext: &'static str,
+    /// One named input file and an output that looks like a file: write exactly there.
+    file_mode: bool,
+    /// Into a folder, Parquet is one partitioned table and one reports table.
+    table: bool,
+}
+
 /// One written trace, for the summary.
 #[derive(serde::Serialize)]
 struct Written {
@@ -266,77 +276,12 @@ impl IngestArgs {
         if files.is_empty() {
             bail!("no GPS files in {}", display_list(&self.inputs));
         }
-        let ext = match self.format() {
-            OutFormat::Csv => "csv",
-            OutFormat::Parquet => "parquet",
-            OutFormat::Mcap => "mcap",
-        };
-        // One named input file and an output that looks like a file: write exactly there.
-        let file_mode = self.inputs.len() == 1
-            && !self.inputs[0].is_dir()
-            && !self.output.is_dir()
-            && (self.output.extension().is_some()
-                || is_stdout(&self.output)
-                || crate::output::is_stream(&self.output));
-        // Into a folder, Parquet is one partitioned table and one reports table.
-        let table = !file_mode && self.format() == OutFormat::Parquet;
-        if table && self.split_segments {
-            bail!("--split-segments does not apply to a Parquet folder: each trace's segments are its rows with the same `segment`, one table for all");
-        }
-        if !file_mode && self.report.is_some() {
-            bail!("--report names one report file; with several inputs or an output folder each trace gets `<name>.report.json`");
-        }
-        // The trace on stdout has no report beside it unless --report names one.
-        // Nor does a device or FIFO (`-o /dev/null`: no `/dev/null.report.json`).
-        let report_beside = |out: &Path| {
-            (!is_stdout(out) && !crate::output::is_stream(out)).then(|| report_path(out))
-        };
-        let known_outputs: Vec<PathBuf> = if file_mode {
-            std::iter::once(self.output.clone())
-                .chain(self.report.clone().or_else(|| report_beside(&self.output)))
-                .collect()
-        } else {
-            Vec::new()
-        };
-        crate::output::guard(
-            files.iter().map(PathBuf::as_path),
-            known_outputs.iter().map(PathBuf::as_path),
-        )?;
-
-        // A CSV trace streams from the input to a temporary file, one track per cleaner, in
-        // memory bounded whatever the input's size; MCAP and Parquet output and
-        // `--split-segments` and `--privacy` need the whole trace.
-        let stream = self.format() == OutFormat::Csv && !self.split_segments && privacy.is_none();
-        let mut outcomes: Vec<Outcome> = if stream {
-            let near = if file_mode {
-                self.output.clone()
-            } else {
-                self.output.join("trace.csv")
-            };
-            files
-                .par_iter()
-                .map(|p| {
-                    let mut open = || Ok(Spooled::new(&near));
-                    Outcome::from(stream_path(p, &read, &clean, &mut open))
-                })
-                .collect()
-        } else {
-            ingest_paths(&files, &read, &clean)
-                .into_iter()
-                .map(Outcome::from)
-                .collect()
-        };
-        if let Some(p) = &privacy {
-            for o in &mut outcomes {
-                for t in o.tracks.iter_mut().flatten() {
-                    if let Ok(c) = t {
-                        if let Err(e) = c.scrub(p) {
-                            *t = Err(e);
-                        }
-                    }
-                }
-            }
-        }
+        let Plan {
+            ext,
+            file_mode,
+            table,
+        } = self.plan(&files)?;
+        let outcomes = self.read_all(&files, &read, &clean, privacy.as_ref(), file_mode);
         let mut summary = Summary {
             files: outcomes.len(),
             files_ok: 0,
@@ -437,45 +382,7 @@ impl IngestArgs {
                         (out, Some(rep))
                     }
                 };
-                let (samples, segments, duration_s, distance_m, max_speed_kmh, filled_share) =
-                    match (&c.privacy, &c.body) {
-                        (Some(_), Body::Whole(t)) => figures(t),
-                        _ => (
-                            c.report.samples,
-                            c.report.segments.len(),
-                            c.report.duration_s,
-                            c.report.distance_m,
-                            c.report.max_speed_kmh,
-                            c.report.filled_share,
-                        ),
-                    };
-                let written = Written {
-                    input: input.clone(),
-                    // The track's label only tells tracks of one file apart.
-                    part: if single {
-                        String::new()
-                    } else {
-                        c.part.clone()
-                    },
-                    output: out.display().to_string(),
-                    report: match &rep {
-                        Some(r) => r.display().to_string(),
-                        None if table => self.output.join(REPORTS_FILE).display().to_string(),
-                        None => String::new(),
-                    },
-                    samples,
-                    segments,
-                    duration_s,
-                    distance_km: distance_m / 1000.0,
-                    max_speed_kmh,
-                    filled_share,
-                    fixes_read: c.report.fixes_read,
-                    fixes_dropped: c.report.dropped.total(),
-                    privacy_removed_s: c.privacy.as_ref().map(|p| p.removed_s),
-                    privacy_removed_m: c.privacy.as_ref().map(|p| p.removed_m),
-                    gaps_split: c.report.gaps.split.count,
-                    speeds_capped: c.report.speeds_capped,
-                };
+                let written = self.written(&c, &input, single, &out, rep.as_deref(), table);
                 let source = out
                     .parent()
                     .and_then(|p| p.file_name())
@@ -510,33 +417,191 @@ impl IngestArgs {
             })?;
         }
 
+        self.finish(&summary, file_mode)
+    }
+
+    /// Where the traces go: one named file, or a folder (of CSV or MCAP files, or one
+    /// partitioned Parquet table); refuses flags that do not apply and outputs that are inputs.
+    fn plan(&self, files: &[PathBuf]) -> anyhow::Result<Plan> {
+        let ext = match self.format() {
+            OutFormat::Csv => "csv",
+            OutFormat::Parquet => "parquet",
+            OutFormat::Mcap => "mcap",
+        };
+        // One named input file and an output that looks like a file: write exactly there.
+        let file_mode = self.inputs.len() == 1
+            && !self.inputs[0].is_dir()
+            && !self.output.is_dir()
+            && (self.output.extension().is_some()
+                || is_stdout(&self.output)
+                || crate::output::is_stream(&self.output));
+        // Into a folder, Parquet is one partitioned table and one reports table.
+        let table = !file_mode && self.format() == OutFormat::Parquet;
+        if table && self.split_segments {
+            bail!("--split-segments does not apply to a Parquet folder: each trace's segments are its rows with the same `segment`, one table for all");
+        }
+        if !file_mode && self.report.is_some() {
+            bail!("--report names one report file; with several inputs or an output folder each trace gets `<name>.report.json`");
+        }
+        let known_outputs: Vec<PathBuf> = if file_mode {
+            std::iter::once(self.output.clone())
+                .chain(self.report.clone().or_else(|| report_beside(&self.output)))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        crate::output::guard(
+            files.iter().map(PathBuf::as_path),
+            known_outputs.iter().map(PathBuf::as_path),
+        )?;
+        Ok(Plan {
+            ext,
+            file_mode,
+            table,
+        })
+    }
+
+    /// The summary's line of a trace about to be written to `out` (and `rep`).
+    fn written(
+        &self,
+        c: &Track,
+        input: &str,
+        single: bool,
+        out: &Path,
+        rep: Option<&Path>,
+        table: bool,
+    ) -> Written {
+        let (samples, segments, duration_s, distance_m, max_speed_kmh, filled_share) =
+            match (&c.privacy, &c.body) {
+                (Some(_), Body::Whole(t)) => figures(t),
+                _ => (
+                    c.report.samples,
+                    c.report.segments.len(),
+                    c.report.duration_s,
+                    c.report.distance_m,
+                    c.report.max_speed_kmh,
+                    c.report.filled_share,
+                ),
+            };
+        Written {
+            input: input.to_string(),
+            // The track's label only tells tracks of one file apart.
+            part: if single {
+                String::new()
+            } else {
+                c.part.clone()
+            },
+            output: out.display().to_string(),
+            report: match rep {
+                Some(r) => r.display().to_string(),
+                None if table => self.output.join(REPORTS_FILE).display().to_string(),
+                None => String::new(),
+            },
+            samples,
+            segments,
+            duration_s,
+            distance_km: distance_m / 1000.0,
+            max_speed_kmh,
+            filled_share,
+            fixes_read: c.report.fixes_read,
+            fixes_dropped: c.report.dropped.total(),
+            privacy_removed_s: c.privacy.as_ref().map(|p| p.removed_s),
+            privacy_removed_m: c.privacy.as_ref().map(|p| p.removed_m),
+            gaps_split: c.report.gaps.split.count,
+            speeds_capped: c.report.speeds_capped,
+        }
+    }
+
+    /// Reads and cleans every file, in parallel, with a progress bar of files done. A CSV
+    /// trace streams from the input to a temporary file, one track per cleaner, in memory
+    /// bounded whatever the input's size; MCAP and Parquet output and `--split-segments` and
+    /// `--privacy` need the whole trace.
+    fn read_all(
+        &self,
+        files: &[PathBuf],
+        read: &ReadOptions,
+        clean: &CleanOptions,
+        privacy: Option<&PrivacyOptions>,
+        file_mode: bool,
+    ) -> Vec<Outcome> {
+        let stream = self.format() == OutFormat::Csv && !self.split_segments && privacy.is_none();
+        let bar = crate::term::bar(files.len() as u64, "ingest");
+        let mut outcomes: Vec<Outcome> = if stream {
+            let near = if file_mode {
+                self.output.clone()
+            } else {
+                self.output.join("trace.csv")
+            };
+            files
+                .par_iter()
+                .map(|p| {
+                    let mut open = || Ok(Spooled::new(&near));
+                    let o = Outcome::from(stream_path(p, read, clean, &mut open));
+                    bar.inc(1);
+                    o
+                })
+                .collect()
+        } else {
+            files
+                .par_iter()
+                .map(|p| {
+                    let o = Outcome::from(ingest_path(p, read, clean));
+                    bar.inc(1);
+                    o
+                })
+                .collect()
+        };
+        bar.finish_and_clear();
+        if let Some(p) = privacy {
+            for o in &mut outcomes {
+                for t in o.tracks.iter_mut().flatten() {
+                    if let Ok(c) = t {
+                        if let Err(e) = c.scrub(p) {
+                            *t = Err(e);
+                        }
+                    }
+                }
+            }
+        }
+        outcomes
+    }
+
+    /// Prints the summary and turns what failed into the command's outcome: some traces
+    /// written and some not is a partial failure (exit 3), none written a failure.
+    fn finish(&self, summary: &Summary, file_mode: bool) -> anyhow::Result<()> {
         // With the trace on stdout, the summary goes to stderr so as not to mix with it.
         let on_stdout = file_mode && is_stdout(&self.output);
+        let quiet = crate::term::level() == crate::term::Level::Quiet;
         if self.json && !on_stdout {
-            crate::output::print_json(&summary)?;
+            crate::output::print_json(summary)?;
+        } else if on_stdout && quiet {
+            // --quiet: nothing on stderr.
         } else if self.json {
             let mut e = std::io::stderr().lock();
-            serde_json::to_writer_pretty(&mut e, &summary)?;
+            serde_json::to_writer_pretty(&mut e, summary)?;
             writeln!(e)?;
         } else if on_stdout {
-            print_table(&mut std::io::stderr().lock(), &summary)?;
+            print_table(&mut std::io::stderr().lock(), summary)?;
         } else {
-            print_table(&mut std::io::stdout().lock(), &summary)?;
+            print_table(&mut std::io::stdout().lock(), summary)?;
         }
-        if summary.files_failed > 0 {
-            bail!(
+        let failed = if summary.files_failed > 0 {
+            format!(
                 "{} of {} files gave no trace (listed above)",
-                summary.files_failed,
-                summary.files
-            );
-        }
-        if !summary.write_failed.is_empty() {
-            bail!(
+                summary.files_failed, summary.files
+            )
+        } else if !summary.write_failed.is_empty() {
+            format!(
                 "{} trace(s) could not be written (listed above)",
                 summary.write_failed.len()
-            );
+            )
+        } else {
+            return Ok(());
+        };
+        if summary.written.is_empty() {
+            bail!(failed)
         }
-        Ok(())
+        Err(crate::exit::Partial(failed).into())
     }
 
     /// Writes a trace, its report and its segments: all of them or none.
@@ -844,6 +909,12 @@ fn with_part(p: &Path, part: &str) -> PathBuf {
     p.with_file_name(name)
 }
 
+/// The report beside a trace: none for stdout (unless --report names one), nor for a device or
+/// FIFO (`-o /dev/null`: no `/dev/null.report.json`).
+fn report_beside(out: &Path) -> Option<PathBuf> {
+    (!is_stdout(out) && !crate::output::is_stream(out)).then(|| report_path(out))
+}
+
 /// `trace.csv` → `trace.report.json`.
 fn report_path(out: &Path) -> PathBuf {
     let stem = out
@@ -878,32 +949,16 @@ fn display_list(p: &[PathBuf]) -> String {
         .join(", ")
 }
 
+/// The label column of the summary; the figures take the other 66 of 80 columns.
+const LABEL_W: usize = 14;
+
+/// The summary as a table that fits 80 columns: a label longer than its column gets a line of
+/// its own above the figures, the output path goes on the line below them, and messages wrap.
 fn print_table(out: &mut impl Write, s: &Summary) -> anyhow::Result<()> {
-    let labels: Vec<String> = s
-        .written
-        .iter()
-        .map(|w| {
-            let name = Path::new(&w.input)
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_else(|| w.input.clone());
-            if w.part.is_empty() {
-                name
-            } else {
-                format!("{name} {}", w.part)
-            }
-        })
-        .collect();
-    let width = labels
-        .iter()
-        .map(|l| l.chars().count())
-        .max()
-        .unwrap_or(5)
-        .max(5);
     if !s.written.is_empty() {
         writeln!(
             out,
-            "{:<width$} {:>6} {:>7} {:>4} {:>6} {:>8} {:>8} {:>7} {:>7} {:>6}  output",
+            "{:<LABEL_W$} {:>7} {:>7} {:>4} {:>6} {:>7} {:>7} {:>7} {:>6} {:>6}",
             "input",
             "fixes",
             "dropped",
@@ -916,10 +971,25 @@ fn print_table(out: &mut impl Write, s: &Summary) -> anyhow::Result<()> {
             "capped"
         )?;
     }
-    for (w, label) in s.written.iter().zip(&labels) {
+    for w in &s.written {
+        let name = Path::new(&w.input)
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| w.input.clone());
+        let label = if w.part.is_empty() {
+            name
+        } else {
+            format!("{name} {}", w.part)
+        };
+        let label = if label.chars().count() > LABEL_W {
+            wrap(out, &label, "")?;
+            String::new()
+        } else {
+            label
+        };
         writeln!(
             out,
-            "{:<width$} {:>6} {:>7} {:>4} {:>6} {:>8} {:>8.2} {:>7.1} {:>6.1}% {:>6}  {}",
+            "{:<LABEL_W$} {:>7} {:>7} {:>4} {:>6} {:>7} {:>7.2} {:>7.1} {:>5.1}% {:>6}",
             label,
             w.fixes_read,
             w.fixes_dropped,
@@ -930,25 +1000,24 @@ fn print_table(out: &mut impl Write, s: &Summary) -> anyhow::Result<()> {
             w.max_speed_kmh,
             100.0 * w.filled_share,
             w.speeds_capped,
-            w.output
         )?;
+        wrap(out, &format!("→ {}", w.output), "  ")?;
         if let (Some(sec), Some(m)) = (w.privacy_removed_s, w.privacy_removed_m) {
-            writeln!(
-                out,
-                "{:<width$} privacy: {sec:.0} s and {:.2} km removed at the segments' ends",
-                "",
+            let line = format!(
+                "privacy: {sec:.0} s and {:.2} km removed at the segments' ends",
                 m / 1000.0
-            )?;
+            );
+            wrap(out, &line, "  ")?;
         }
     }
     for f in &s.skipped_tracks {
-        writeln!(out, "skipped: {}", f.error)?;
+        wrap(out, &format!("skipped: {}", f.error), "")?;
     }
     for f in &s.failed {
-        writeln!(out, "FAILED: {}", f.error)?;
+        wrap(out, &format!("FAILED: {}", f.error), "")?;
     }
     for f in &s.write_failed {
-        writeln!(out, "NOT WRITTEN: {}: {}", f.input, f.error)?;
+        wrap(out, &format!("NOT WRITTEN: {}: {}", f.input, f.error), "")?;
     }
     writeln!(
         out,
@@ -963,4 +1032,35 @@ fn print_table(out: &mut impl Write, s: &Summary) -> anyhow::Result<()> {
         writeln!(out, "{} traces could not be written", s.write_failed.len())?;
     }
     Ok(())
+}
+
+/// Writes `text` after `indent` in lines of at most 80 columns: broken at spaces where it can,
+/// inside a word (a long path) where it must; continuation lines are indented two more.
+fn wrap(out: &mut impl Write, text: &str, indent: &str) -> std::io::Result<()> {
+    const WIDTH: usize = 80;
+    let mut first = true;
+    let mut rest: Vec<char> = text.chars().collect();
+    loop {
+        let lead = if first {
+            indent.to_string()
+        } else {
+            format!("{indent}  ")
+        };
+        let room = WIDTH.saturating_sub(lead.chars().count()).max(20);
+        if rest.len() <= room {
+            let line: String = rest.iter().collect();
+            return writeln!(out, "{lead}{line}");
+        }
+        let cut = rest
+            .get(..=room)
+            .and_then(|w| w.iter().rposition(|&c| c == ' '))
+            .filter(|&k| k > 0)
+            .unwrap_or(room);
+        let line: String = rest.drain(..cut).collect();
+        writeln!(out, "{lead}{}", line.trim_end())?;
+        while rest.first() == Some(&' ') {
+            rest.remove(0);
+        }
+        first = false;
+    }
 }

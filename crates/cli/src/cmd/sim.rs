@@ -13,6 +13,8 @@ use drivecycle_sim::{
     DEFAULT_VEHICLE_TOML,
 };
 
+use rayon::prelude::*;
+
 use crate::output::{print_json, write_file, write_json};
 
 #[derive(Subcommand)]
@@ -407,111 +409,23 @@ fn run_sim(a: SimArgs) -> anyhow::Result<()> {
         .iter()
         .chain(&a.summary)
         .any(|p| crate::output::is_stdout(p));
-    if to_stdout {
+    if to_stdout && crate::term::level() == crate::term::Level::Quiet {
+        Ok(())
+    } else if to_stdout {
         print_summary(&mut std::io::stderr().lock(), &r.summary, &v)
     } else {
         print_summary(&mut std::io::stdout().lock(), &r.summary, &v)
     }
 }
 
-/// The steps as MCAP JSON channels that Foxglove plots: speed, motor, battery, energy.
+/// The steps as MCAP (see `drivecycle_pipeline::mcap::steps_bytes`).
 fn write_steps_mcap(path: &Path, steps: &[drivecycle_sim::Step]) -> anyhow::Result<()> {
-    use crate::output::McapSeries;
-    use drivecycle_sim::Step;
-    crate::output::write_mcap_series(
-        path,
-        steps,
-        &|s: &&Step| s.time_s,
-        &[
-            McapSeries {
-                topic: "/speed",
-                schema: "drivecycle.SimSpeed",
-                fields: &["speed_kmh", "target_speed_kmh", "gear"],
-                value: &|s: &&Step| vec![s.speed_kmh, s.target_speed_kmh, f64::from(s.gear)],
-            },
-            McapSeries {
-                topic: "/motor",
-                schema: "drivecycle.SimMotor",
-                fields: &[
-                    "torque_nm",
-                    "motor_speed_rpm",
-                    "motor_power_kw",
-                    "motor_loss_kw",
-                ],
-                value: &|s: &&Step| {
-                    vec![
-                        s.torque_nm,
-                        s.motor_speed_rpm,
-                        s.motor_power_kw,
-                        s.motor_loss_kw,
-                    ]
-                },
-            },
-            McapSeries {
-                topic: "/battery",
-                schema: "drivecycle.SimBattery",
-                fields: &[
-                    "current_a",
-                    "terminal_voltage_v",
-                    "battery_power_kw",
-                    "soc_pct",
-                    "open_circuit_voltage_v",
-                    "cell_temperature_c",
-                ],
-                value: &|s: &&Step| {
-                    vec![
-                        s.current_a,
-                        s.terminal_voltage_v,
-                        s.battery_power_kw,
-                        s.soc_pct,
-                        s.open_circuit_voltage_v,
-                        s.cell_temperature_c,
-                    ]
-                },
-            },
-            McapSeries {
-                topic: "/energy",
-                schema: "drivecycle.SimEnergy",
-                fields: &["energy_out_kwh", "energy_regen_kwh"],
-                value: &|s: &&Step| vec![s.energy_out_kwh, s.energy_regen_kwh],
-            },
-        ],
-    )
+    let bytes = drivecycle_pipeline::mcap::steps_bytes(steps)?;
+    write_file(path, |w| Ok(w.write_all(&bytes)?))
 }
 
 fn write_steps(path: &Path, steps: &[drivecycle_sim::Step]) -> anyhow::Result<()> {
-    write_file(path, |w| {
-        writeln!(
-            w,
-            "time_s,target_speed_kmh,speed_kmh,gear,motor_speed_rpm,torque_nm,motor_power_kw,\
-             motor_loss_kw,battery_power_kw,current_a,terminal_voltage_v,soc_pct,\
-             energy_out_kwh,energy_regen_kwh,open_circuit_voltage_v,cell_temperature_c"
-        )?;
-        for s in steps {
-            writeln!(
-                w,
-                "{},{:.4},{:.4},{},{:.2},{:.3},{:.4},{:.4},{:.4},{:.3},{:.3},{:.5},{:.6},{:.6},\
-                 {:.4},{:.3}",
-                s.time_s,
-                s.target_speed_kmh,
-                s.speed_kmh,
-                s.gear,
-                s.motor_speed_rpm,
-                s.torque_nm,
-                s.motor_power_kw,
-                s.motor_loss_kw,
-                s.battery_power_kw,
-                s.current_a,
-                s.terminal_voltage_v,
-                s.soc_pct,
-                s.energy_out_kwh,
-                s.energy_regen_kwh,
-                s.open_circuit_voltage_v,
-                s.cell_temperature_c
-            )?;
-        }
-        Ok(())
-    })
+    write_file(path, |w| Ok(drivecycle_sim::csv::write_steps(w, steps)?))
 }
 
 fn opt_km(x: Option<f64>) -> String {
@@ -660,35 +574,24 @@ fn run_sweep(a: SweepArgs) -> anyhow::Result<()> {
         .map(|c| load_cycle(c))
         .collect::<anyhow::Result<_>>()?;
     let values = param.values(a.from, a.to, a.steps)?;
-    let rows = sweep(&v, param, &values, &cycles)?;
+    // One value at a time on all cores, so the bar moves as each value's runs finish; the
+    // rows come in the order `sweep` gives them (value, then cycle).
+    let bar = crate::term::bar((values.len() * cycles.len()) as u64, "sweep");
+    let rows: Vec<drivecycle_sim::SweepRow> = values
+        .par_iter()
+        .map(|&x| {
+            let r = sweep(&v, param, &[x], &cycles);
+            bar.inc(cycles.len() as u64);
+            r
+        })
+        .collect::<Result<Vec<_>, _>>()?
+        .into_iter()
+        .flatten()
+        .collect();
+    bar.finish_and_clear();
     let name = param.name();
-    let header = format!(
-        "{name},cycle,qs_max_torque_nm,qs_peak_power_kw,qs_wh_per_km,max_torque_nm,\
-         peak_motor_power_kw,wh_per_km,soc_final_pct,range_soc_km,max_discharge_current_a"
-    );
-    let opt = |x: Option<f64>| x.map_or(String::new(), |r| format!("{r:.2}"));
     if let Some(p) = &a.out {
-        write_file(p, |w| {
-            writeln!(w, "{header}")?;
-            for r in &rows {
-                writeln!(
-                    w,
-                    "{},{},{:.3},{:.4},{:.3},{:.3},{:.4},{:.3},{:.4},{},{:.2}",
-                    r.value,
-                    r.cycle,
-                    r.qs_max_torque_nm,
-                    r.qs_peak_power_kw,
-                    r.qs_wh_per_km,
-                    r.max_torque_nm,
-                    r.peak_motor_power_kw,
-                    r.wh_per_km,
-                    r.soc_final_pct,
-                    opt(r.range_soc_km),
-                    r.max_discharge_current_a
-                )?;
-            }
-            Ok(())
-        })?;
+        write_file(p, |w| Ok(drivecycle_sim::csv::write_sweep(w, name, &rows)?))?;
     }
     if a.json {
         #[derive(serde::Serialize)]
