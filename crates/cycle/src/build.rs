@@ -365,12 +365,28 @@ pub(crate) struct Searched {
 }
 
 fn search(pool: &Pool, scorer: &Scorer, bins: usize, opts: &BuildOptions) -> Searched {
+    search_in(pool, scorer, bins, opts, 0..opts.candidates)
+}
+
+/// How many of the best candidates a search keeps: room for candidates that repeat another's
+/// micro-trips in another order (dropped when the best are joined).
+fn search_keep(opts: &BuildOptions) -> usize {
+    opts.top.max(1) * 4
+}
+
+/// [`search`] over the candidate indices in `range` only.
+fn search_in(
+    pool: &Pool,
+    scorer: &Scorer,
+    bins: usize,
+    opts: &BuildOptions,
+    range: std::ops::Range<usize>,
+) -> Searched {
     const CHUNK: usize = 2048;
     let base = ChaCha8Rng::seed_from_u64(opts.seed);
-    let n = opts.candidates;
-    let chunks = n.div_ceil(CHUNK);
-    // Room for candidates that repeat another's micro-trips in another order (dropped later).
-    let keep = opts.top.max(1) * 4;
+    let (start, n) = (range.start, range.end.max(range.start));
+    let chunks = (n - start).div_ceil(CHUNK);
+    let keep = search_keep(opts);
     (0..chunks)
         .into_par_iter()
         .map_init(
@@ -378,7 +394,7 @@ fn search(pool: &Pool, scorer: &Scorer, bins: usize, opts: &BuildOptions) -> Sea
             |sc, c| {
                 let mut top = Top::new(keep);
                 let mut rejected = 0;
-                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                for i in start + c * CHUNK..(start + (c + 1) * CHUNK).min(n) {
                     let mut rng = stream(&base, i as u64);
                     if pool.draw(&mut rng, sc) {
                         top.offer(pool.score(scorer, sc), i as u64);
@@ -498,6 +514,15 @@ impl Setup {
 /// (no stops, or none that starts and ends at rest); usable micro-trips shorter in total than
 /// the target; no candidate within the duration tolerance.
 pub fn build(population: &[Cycle], opts: &BuildOptions) -> Result<BuildResult, CycleError> {
+    build_with(population, opts, None)
+}
+
+/// [`build`], with the micro-trip search's outcome given (`None`: search here).
+fn build_with(
+    population: &[Cycle],
+    opts: &BuildOptions,
+    given: Option<Searched>,
+) -> Result<BuildResult, CycleError> {
     let Setup {
         th,
         pop_stats,
@@ -522,7 +547,10 @@ pub fn build(population: &[Cycle], opts: &BuildOptions) -> Result<BuildResult, C
                 let pool = make_pool(
                     &trips, &groups, population, opts, target, lo, hi, &mut notes,
                 )?;
-                let found = search(&pool, &scorer, opts.stats.safd.grid().len(), opts);
+                let found = match given {
+                    Some(f) => f,
+                    None => search(&pool, &scorer, opts.stats.safd.grid().len(), opts),
+                };
                 generated = opts.candidates;
                 rejected = found.rejected;
                 ranked = joined_candidates(&pool, &found, &trips, population, opts)?;
@@ -986,6 +1014,225 @@ pub fn search_only(population: &[Cycle], opts: &BuildOptions) -> Result<(usize, 
     Ok((opts.candidates - found.rejected, best))
 }
 
+/// The best candidates among some candidate indices of a micro-trip search: what one task of a
+/// distributed search finds. Candidate `i` is drawn from its own stream (`seed`, stream `i`),
+/// so the parts of disjoint ranges, [`SearchPart::merge`]d, are exactly the search [`build`]
+/// runs over all of them, and [`build_searched`] then picks the cycle `build` picks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SearchPart {
+    /// The candidate index ranges searched, `[start, end)`, sorted.
+    pub ranges: Vec<(usize, usize)>,
+    /// Of those candidates, the ones that missed the target duration's tolerance.
+    pub rejected: usize,
+    /// The best (search score, candidate index) pairs, lowest score first, ties by lowest
+    /// index; as many as `build` keeps (4 × `top`).
+    pub best: Vec<(f64, u64)>,
+}
+
+impl SearchPart {
+    /// Both parts as one: ranges joined, rejections added, the best of both kept (the same
+    /// pairs whatever the order of merging).
+    pub fn merge(self, other: SearchPart, opts: &BuildOptions) -> SearchPart {
+        let keep = search_keep(opts);
+        let mut top = Top::new(keep);
+        for (s, i) in self.best.into_iter().chain(other.best) {
+            top.offer(s, i);
+        }
+        let mut ranges = self.ranges;
+        ranges.extend(other.ranges);
+        ranges.sort_unstable();
+        SearchPart {
+            ranges,
+            rejected: self.rejected + other.rejected,
+            best: top.items,
+        }
+    }
+
+    /// Whether the ranges cover `0..n` once each, with nothing missing or twice.
+    pub fn covers(&self, n: usize) -> bool {
+        let mut next = 0;
+        for &(a, b) in &self.ranges {
+            if a != next || b < a {
+                return false;
+            }
+            next = b;
+        }
+        next == n
+    }
+}
+
+/// Searches only the candidate indices `start..end` of the micro-trip search `build` would run
+/// with `opts` on `population` (see [`SearchPart`]).
+///
+/// Errors: those of [`build`]'s set-up, the Markov method (its walks are not split here), and a
+/// range past `opts.candidates`.
+pub fn search_range(
+    population: &[Cycle],
+    opts: &BuildOptions,
+    start: usize,
+    end: usize,
+) -> Result<SearchPart, CycleError> {
+    if opts.method != Method::Microtrips {
+        return Err(CycleError::Options {
+            message: "only the micro-trip method's search can be split into ranges".into(),
+        });
+    }
+    if start > end || end > opts.candidates {
+        return Err(CycleError::Options {
+            message: format!(
+                "candidate range {start}..{end} is not within 0..{}",
+                opts.candidates
+            ),
+        });
+    }
+    let st = Setup::new(population, opts)?;
+    let mut notes = Vec::new();
+    let pool = make_pool(
+        &st.trips, &st.groups, population, opts, st.target, st.lo, st.hi, &mut notes,
+    )?;
+    let scorer = Scorer::new(&st.pop_stats, &opts.weights);
+    let found = search_in(
+        &pool,
+        &scorer,
+        opts.stats.safd.grid().len(),
+        opts,
+        start..end,
+    );
+    Ok(SearchPart {
+        ranges: vec![(start, end)],
+        rejected: found.rejected,
+        best: found.top.items,
+    })
+}
+
+/// [`build`] from a search already run (the merged [`SearchPart`]s of every range): the same
+/// joining of the best candidates, re-ranking, assessment and warnings, so the same result as
+/// `build` when the part covers `0..opts.candidates`.
+///
+/// Errors: those of [`build`], and a part that does not cover every candidate exactly once.
+pub fn build_searched(
+    population: &[Cycle],
+    opts: &BuildOptions,
+    part: &SearchPart,
+) -> Result<BuildResult, CycleError> {
+    if opts.method != Method::Microtrips {
+        return Err(CycleError::Options {
+            message: "only the micro-trip method's search can be split into ranges".into(),
+        });
+    }
+    if !part.covers(opts.candidates) {
+        return Err(CycleError::Options {
+            message: format!(
+                "the search covers candidate ranges {:?}, not 0..{} once each",
+                part.ranges, opts.candidates
+            ),
+        });
+    }
+    let mut top = Top::new(search_keep(opts));
+    for &(s, i) in &part.best {
+        top.offer(s, i);
+    }
+    let given = Searched {
+        top,
+        rejected: part.rejected,
+    };
+    build_with(population, opts, Some(given))
+}
+
+/// What one member of a population adds to the population's statistics: its sums (with its
+/// stops and micro-trips), its SAFD seconds per bin, its samples and step range. Computed per
+/// member anywhere, and reduced by [`reduce_partials`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MemberPartial {
+    /// Its additive sums.
+    pub sums: Sums,
+    /// SAFD bins (indices into the grid) with time in them, ascending.
+    pub safd_bins: Vec<u32>,
+    /// Seconds in each of those bins.
+    pub safd_s: Vec<f64>,
+    /// Number of samples.
+    pub samples: usize,
+    /// Shortest sampling step, s.
+    pub step_min_s: f64,
+    /// Longest sampling step, s.
+    pub step_max_s: f64,
+}
+
+/// One member's part of [`population_stats`].
+pub fn member_partial(c: &Cycle, opts: &StatsOptions) -> Result<MemberPartial, CycleError> {
+    opts.validate()?;
+    c.validate()?;
+    let grid = opts.safd.grid();
+    let mut dense = vec![0.0; grid.len()];
+    let mut s = Sums::over(c, 0, c.len() - 1, &opts.thresholds, &grid, |b, dt| {
+        dense[b] += dt
+    });
+    let cuts = crate::stats::cut(&c.time_s, &c.speed_mps, &opts.thresholds);
+    s.stops = cuts.stops.len() as f64;
+    s.microtrips = cuts.spans.len() as f64;
+    let (step_min_s, step_max_s) = crate::stats::step_range(c);
+    let (mut safd_bins, mut safd_s) = (Vec::new(), Vec::new());
+    for (b, &x) in dense.iter().enumerate() {
+        if x != 0.0 {
+            safd_bins.push(b as u32);
+            safd_s.push(x);
+        }
+    }
+    Ok(MemberPartial {
+        sums: s,
+        safd_bins,
+        safd_s,
+        samples: c.len(),
+        step_min_s,
+        step_max_s,
+    })
+}
+
+/// The population's statistics from its members' parts, in the members' order: the sums (so
+/// every statistic but the SAFD) are added exactly as [`population_stats`] adds them, bit for
+/// bit; the SAFD seconds per bin are added member by member, not interval by interval, so the
+/// SAFD differs from `population_stats`' by rounding only.
+pub fn reduce_partials(
+    parts: &[MemberPartial],
+    opts: &StatsOptions,
+) -> Result<CycleStats, CycleError> {
+    opts.validate()?;
+    if parts.is_empty() {
+        return Err(CycleError::Options {
+            message: "the population has no traces".into(),
+        });
+    }
+    let grid = opts.safd.grid();
+    let mut hist = vec![0.0; grid.len()];
+    let mut total = Sums::ZERO;
+    let (mut lo, mut hi, mut samples) = (f64::INFINITY, 0.0f64, 0);
+    for (k, p) in parts.iter().enumerate() {
+        total.add(&p.sums);
+        for (&b, &x) in p.safd_bins.iter().zip(&p.safd_s) {
+            let Some(h) = hist.get_mut(b as usize) else {
+                return Err(CycleError::Options {
+                    message: format!(
+                        "member {k}: SAFD bin {b} is outside the grid of {} bins (computed with \
+                         other SAFD bins?)",
+                        grid.len()
+                    ),
+                });
+            };
+            *h += x;
+        }
+        lo = lo.min(p.step_min_s);
+        hi = hi.max(p.step_max_s);
+        samples += p.samples;
+    }
+    crate::stats::finish(
+        format!("population ({} traces)", parts.len()),
+        samples,
+        (lo, hi),
+        &total,
+        crate::stats::Safd::from_seconds(opts.safd, &hist, total.duration_s),
+    )
+}
+
 /// Every statistic of each cycle against the population: one assessment per cycle.
 pub fn compare(
     cycles: &[Cycle],
@@ -1143,6 +1390,78 @@ mod tests {
         assert!(r.ranked[0].score < 1e-9, "{}", r.ranked[0].score);
         assert!(r.ranked[1].score > 1.0);
         assert_eq!(r.assessment.score, r.ranked[0].score);
+    }
+
+    /// The search split into uneven ranges, searched in any order and merged in any order,
+    /// gives `build`'s cycle and ranking exactly; a part missing a range is refused.
+    #[test]
+    fn a_search_split_into_ranges_and_merged_is_build_s_search() {
+        let pop = [
+            Cycle::load("kathmandu").unwrap(),
+            Cycle::load("udds").unwrap(),
+            mixed(),
+        ];
+        let o = BuildOptions {
+            duration_s: Some(1200.0),
+            candidates: 5000,
+            seed: 7,
+            ..BuildOptions::default()
+        };
+        let whole = build(&pop, &o).unwrap();
+        let cuts = [0, 1, 2047, 2048, 3333, 5000];
+        let mut parts: Vec<SearchPart> = cuts
+            .windows(2)
+            .map(|w| search_range(&pop, &o, w[0], w[1]).unwrap())
+            .collect();
+        parts.reverse();
+        let merged = parts.iter().cloned().reduce(|a, b| a.merge(b, &o)).unwrap();
+        assert!(merged.covers(5000));
+        assert_eq!(merged.rejected, whole.candidates_rejected);
+        let split = build_searched(&pop, &o, &merged).unwrap();
+        assert_eq!(split.cycle, whole.cycle);
+        assert_eq!(split.ranked, whole.ranked);
+        assert_eq!(split.assessment, whole.assessment);
+        assert_eq!(split.warnings, whole.warnings);
+        // A lost task (one range missing) or one counted twice is an error, not another cycle.
+        let short = parts[1..]
+            .iter()
+            .cloned()
+            .reduce(|a, b| a.merge(b, &o))
+            .unwrap();
+        assert!(build_searched(&pop, &o, &short).is_err());
+        let twice = merged.clone().merge(parts[0].clone(), &o);
+        assert!(!twice.covers(5000));
+        assert!(search_range(&pop, &o, 10, 5001).is_err());
+    }
+
+    /// Per-member parts reduced: every statistic but the SAFD bit for bit as
+    /// `population_stats`, the SAFD within rounding.
+    #[test]
+    fn member_partials_reduce_to_the_population_s_statistics() {
+        let pop = [
+            Cycle::load("kathmandu").unwrap(),
+            Cycle::load("udds").unwrap(),
+            mixed(),
+        ];
+        let so = StatsOptions::default();
+        let want = population_stats(&pop, &so).unwrap();
+        let parts: Vec<MemberPartial> = pop
+            .iter()
+            .map(|c| member_partial(c, &so).unwrap())
+            .collect();
+        let got = reduce_partials(&parts, &so).unwrap();
+        for p in crate::Param::ALL {
+            if p != crate::Param::Safd {
+                assert_eq!(got.value(p).to_bits(), want.value(p).to_bits(), "{p:?}");
+            }
+        }
+        assert_eq!(got.samples, want.samples);
+        assert_eq!(got.name, want.name);
+        assert_eq!(got.safd.time_pct.len(), want.safd.time_pct.len());
+        for (a, b) in got.safd.time_pct.iter().zip(&want.safd.time_pct) {
+            assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{a} vs {b}");
+        }
+        assert!(reduce_partials(&[], &so).is_err());
     }
 
     #[test]

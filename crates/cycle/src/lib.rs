@@ -18,8 +18,9 @@ mod trace;
 
 pub use assess::{assess, deviation_pct, Assessment, ParamRow, Weights};
 pub use build::{
-    build, compare, default_target_s, BuildOptions, BuildResult, Gates, Method, Ranked, Source,
-    Warning, WarningKind, DEFAULT_TARGET_RANGE_S,
+    build, build_searched, compare, default_target_s, member_partial, reduce_partials,
+    search_range, BuildOptions, BuildResult, Gates, MemberPartial, Method, Ranked, SearchPart,
+    Source, Warning, WarningKind, DEFAULT_TARGET_RANGE_S,
 };
 pub use bundled::{bundled, Bundled, BUNDLED};
 pub use error::CycleError;
