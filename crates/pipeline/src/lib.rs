@@ -196,13 +196,44 @@ pub struct Done {
 /// Where a run's files go as each stage makes them (see [`run`]).
 pub type Sink<'a> = dyn FnMut(&folder::OutFile) -> anyhow::Result<()> + 'a;
 
+/// Where a run's two heavy stages run: reading and cleaning the logs, and the candidate search
+/// with its build. The defaults are this machine's ([`Local`]); a cluster front end (Python's
+/// `drivecycle.spark`) reads the files and searches the candidate ranges on its workers and
+/// hands the results in here, so the rest of the job, its files and report are `run`'s own.
+pub trait Engine {
+    /// The inputs read and cleaned ([`stages::ingest`]).
+    fn ingest(&mut self, job: &Job) -> anyhow::Result<Ingested> {
+        stages::ingest(&job.inputs, &job.clean)
+    }
+
+    /// The population's cycle built ([`stages::build`]).
+    fn build(&mut self, population: &Population, opts: &BuildOptions) -> anyhow::Result<Built> {
+        stages::build(population, opts)
+    }
+}
+
+/// Every stage on this machine.
+pub struct Local;
+
+impl Engine for Local {}
+
 /// Runs every stage of `job` in order. Each file of the run folder is given to `sink` as soon
 /// as its stage has made it: the traces and `ingest.json` before the candidate search starts,
 /// the other results and `run.json` (without its manifest) at the end. The report is not
 /// drawn: see [`report::render`].
 pub fn run(job: &Job, p: &mut dyn Progress, sink: &mut Sink<'_>) -> anyhow::Result<Done> {
+    run_with(job, &mut Local, p, sink)
+}
+
+/// [`run`] with ingest and build done by `engine`.
+pub fn run_with(
+    job: &Job,
+    engine: &mut dyn Engine,
+    p: &mut dyn Progress,
+    sink: &mut Sink<'_>,
+) -> anyhow::Result<Done> {
     p.start("reading and cleaning the logs");
-    let ingested = stages::ingest(&job.inputs, &job.clean)?;
+    let ingested = engine.ingest(job)?;
     for f in folder::ingest_files(&ingested.summary, &ingested.traces)? {
         sink(&f)?;
     }
@@ -236,7 +267,7 @@ pub fn run(job: &Job, p: &mut dyn Progress, sink: &mut Sink<'_>) -> anyhow::Resu
         "assessing {} candidate cycles",
         job.options.candidates
     ));
-    let built = stages::build(&population, &job.build_options())?;
+    let built = engine.build(&population, &job.build_options())?;
     for w in &built.result.warnings {
         p.note(&format!("warning: {}", w.message));
     }

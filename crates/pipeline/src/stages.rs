@@ -6,10 +6,13 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use drivecycle_cycle::{BuildOptions, BuildResult, Cycle, Param as StatParam, KMH_PER_MPS};
+use drivecycle_cycle::{
+    BuildOptions, BuildResult, Cycle, Param as StatParam, SearchPart, KMH_PER_MPS,
+};
 use drivecycle_ingest::{CleanOptions, FileOutcome, ReadOptions};
 use drivecycle_sim::{SimOptions, SimResult, Vehicle};
 use drivecycle_trace::Trace;
+use serde::{Deserialize, Serialize};
 
 use crate::files;
 use crate::results::{
@@ -52,18 +55,91 @@ impl Ingested {
 /// the others go on; fails only when no input gives a usable trace.
 pub fn ingest(inputs: &[PathBuf], clean: &CleanOptions) -> anyhow::Result<Ingested> {
     let outcomes = drivecycle_ingest::ingest_paths(inputs, &ReadOptions::default(), clean);
+    let files = outcomes
+        .into_iter()
+        .map(ingest_outcome)
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    assemble(files)
+}
+
+/// What one input file gives before it takes its place among the others: [`ingest_file`]
+/// makes it anywhere (a worker of a cluster, one file per task), [`assemble`] puts the files
+/// together in the inputs' order, exactly as [`ingest`] does on one machine.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FileIngest {
+    /// Its `ingest.json` entry; each trace's `csv` is left empty until [`assemble`] numbers it.
+    pub entry: IngestInput,
+    /// Its traces, one per entry of `entry.traces`.
+    pub traces: Vec<FileTrace>,
+}
+
+/// One clean trace of a [`FileIngest`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FileTrace {
+    /// The trace, as `traces/*.csv` holds it.
+    pub trace: Trace,
+    /// Its file name's slug (the `SLUG` of `traces/NN-SLUG.csv`).
+    pub slug: String,
+    /// For a time–speed CSV taken as it is, the segments it was read as (the members are made
+    /// from them); `None` for a cleaned log, whose members are made from `trace` under its
+    /// entry's name.
+    pub segments: Option<Vec<Trace>>,
+}
+
+/// Reads and cleans one input file as [`ingest`] does each of its inputs.
+pub fn ingest_file(path: &Path, clean: &CleanOptions) -> anyhow::Result<FileIngest> {
+    ingest_outcome(drivecycle_ingest::ingest_path(
+        path,
+        &ReadOptions::default(),
+        clean,
+    ))
+}
+
+fn ingest_outcome(o: FileOutcome) -> anyhow::Result<FileIngest> {
+    if drivecycle_trace::is_trace_csv(&o.path) || o.tracks.is_err() {
+        Ok(ingest_as_trace(&o))
+    } else {
+        ingest_tracks(o)
+    }
+}
+
+/// The files' results in order, as one [`Ingested`]: traces numbered, members made. Fails
+/// when no input gives a usable trace.
+pub fn assemble(files: Vec<FileIngest>) -> anyhow::Result<Ingested> {
     let mut out = Ingested {
         summary: IngestSummary::default(),
         traces: Vec::new(),
         members: Vec::new(),
         member_trace: Vec::new(),
     };
-    for o in outcomes {
-        let entry = if drivecycle_trace::is_trace_csv(&o.path) || o.tracks.is_err() {
-            ingest_as_trace(&o, &mut out)
-        } else {
-            ingest_tracks(o, &mut out)?
-        };
+    for f in files {
+        let mut entry = f.entry;
+        if entry.traces.len() != f.traces.len() {
+            anyhow::bail!(
+                "{}: {} traces listed but {} given",
+                entry.path,
+                entry.traces.len(),
+                f.traces.len()
+            );
+        }
+        for (listed, ft) in entry.traces.iter_mut().zip(f.traces) {
+            let index = out.traces.len();
+            listed.csv = trace_csv(index, &ft.slug);
+            // Member errors were recorded in the entry when the file was read.
+            let members = match &ft.segments {
+                Some(segs) => Cycle::from_segments(segs),
+                None => {
+                    let mut named = ft.trace.clone();
+                    named.name = listed.name.clone();
+                    Cycle::from_segments(std::slice::from_ref(&named))
+                }
+            };
+            out.traces.push(ft.trace);
+            for c in members.into_iter().flatten() {
+                out.members.push(c);
+                out.member_trace.push(index);
+            }
+        }
         out.summary.inputs.push(entry);
     }
     if out.members.is_empty() {
@@ -77,62 +153,67 @@ pub fn ingest(inputs: &[PathBuf], clean: &CleanOptions) -> anyhow::Result<Ingest
 }
 
 /// A time–speed CSV taken as it is: one trace, each of its segments one member.
-fn ingest_as_trace(o: &FileOutcome, out: &mut Ingested) -> IngestInput {
+fn ingest_as_trace(o: &FileOutcome) -> FileIngest {
     let path = o.path.display().to_string();
-    let mut entry = IngestInput {
-        path: path.clone(),
-        error: None,
+    let mut file = FileIngest {
+        entry: IngestInput {
+            path: path.clone(),
+            error: None,
+            traces: Vec::new(),
+        },
         traces: Vec::new(),
     };
     let read = drivecycle_trace::read_path(&o.path)
         .map_err(drivecycle_cycle::CycleError::from)
         .and_then(|segs| Ok((Cycle::from_segments(&segs)?, segs)));
     match read {
-        Ok((cycles, segs)) => {
-            let csv = trace_csv(out.traces.len(), &slug(&path));
-            out.traces.push(Trace {
-                name: path.clone(),
-                points: segs.into_iter().flat_map(|t| t.points).collect(),
-                ..Default::default()
+        Ok((_, segs)) => {
+            file.traces.push(FileTrace {
+                trace: Trace {
+                    name: path.clone(),
+                    points: segs.iter().flat_map(|t| t.points.iter().copied()).collect(),
+                    ..Default::default()
+                },
+                slug: slug(&path),
+                segments: Some(segs),
             });
-            entry.traces.push(IngestedTrace {
+            file.entry.traces.push(IngestedTrace {
                 name: path,
-                csv,
+                csv: String::new(),
                 report: None,
             });
-            for c in cycles {
-                out.members.push(c);
-                out.member_trace.push(out.traces.len() - 1);
-            }
         }
         // Not a trace: the GPS reader's error says more, unless it looked like one.
         Err(e) => {
-            entry.error = Some(match &o.tracks {
+            file.entry.error = Some(match &o.tracks {
                 Err(ie) if !drivecycle_trace::is_trace_csv(&o.path) => format!("{ie:#}"),
                 _ => format!("{e:#}"),
             })
         }
     }
-    entry
+    file
 }
 
 /// A GPS log's cleaned tracks: one trace each, each segment (the trace is split where the
 /// logger fell silent) one member, with its grade from altitude.
-fn ingest_tracks(o: FileOutcome, out: &mut Ingested) -> anyhow::Result<IngestInput> {
+fn ingest_tracks(o: FileOutcome) -> anyhow::Result<FileIngest> {
     let path = o.path.display().to_string();
-    let mut entry = IngestInput {
-        path: path.clone(),
-        error: None,
+    let mut file = FileIngest {
+        entry: IngestInput {
+            path: path.clone(),
+            error: None,
+            traces: Vec::new(),
+        },
         traces: Vec::new(),
     };
     let Ok(tracks) = o.tracks else {
-        return Ok(entry);
+        return Ok(file);
     };
     for t in tracks {
         let c = match t {
             Ok(c) => c,
             Err(e) => {
-                entry.error = Some(format!("{e:#}"));
+                file.entry.error = Some(format!("{e:#}"));
                 continue;
             }
         };
@@ -141,29 +222,25 @@ fn ingest_tracks(o: FileOutcome, out: &mut Ingested) -> anyhow::Result<IngestInp
         } else {
             format!("{path} {}", c.part)
         };
-        let csv = trace_csv(out.traces.len(), &trace_slug(&path, &c.part));
-        // The members carry the trace's full name; the trace keeps its own (no copy of it).
-        let mut trace = c.trace;
-        let own_name = std::mem::replace(&mut trace.name, name.clone());
-        let members = Cycle::from_segments(std::slice::from_ref(&trace));
-        trace.name = own_name;
-        out.traces.push(trace);
-        match members {
-            Ok(cycles) => {
-                for cyc in cycles {
-                    out.members.push(cyc);
-                    out.member_trace.push(out.traces.len() - 1);
-                }
-            }
-            Err(e) => entry.error = Some(format!("trace {name}: {e:#}")),
+        // The members carry the trace's full name; the trace keeps its own.
+        let mut named = c.trace;
+        let own_name = std::mem::replace(&mut named.name, name.clone());
+        if let Err(e) = Cycle::from_segments(std::slice::from_ref(&named)) {
+            file.entry.error = Some(format!("trace {name}: {e:#}"));
         }
-        entry.traces.push(IngestedTrace {
+        named.name = own_name;
+        file.traces.push(FileTrace {
+            trace: named,
+            slug: trace_slug(&path, &c.part),
+            segments: None,
+        });
+        file.entry.traces.push(IngestedTrace {
             name,
-            csv,
+            csv: String::new(),
             report: Some(serde_json::to_value(&c.report)?),
         });
     }
-    Ok(entry)
+    Ok(file)
 }
 
 /// `traces/NN-SLUG.csv` for the trace at `index` (from 0).
@@ -277,6 +354,23 @@ pub struct Built {
 /// Builds the population's representative cycle.
 pub fn build(p: &Population, opts: &BuildOptions) -> anyhow::Result<Built> {
     let built = drivecycle_cycle::build(&p.members, opts).context("building the cycle")?;
+    Ok(built_from(p, built))
+}
+
+/// [`build`] from a candidate search run elsewhere (its ranges merged into one
+/// [`SearchPart`]): the same cycle and files as [`build`] when the part covers every
+/// candidate (`drivecycle_cycle::build_searched`).
+pub fn build_searched(
+    p: &Population,
+    opts: &BuildOptions,
+    part: &SearchPart,
+) -> anyhow::Result<Built> {
+    let built =
+        drivecycle_cycle::build_searched(&p.members, opts, part).context("building the cycle")?;
+    Ok(built_from(p, built))
+}
+
+fn built_from(p: &Population, built: BuildResult) -> Built {
     let mut cycle = built.cycle.clone();
     cycle.name = "built cycle".into();
     // The joined cycle keeps its first micro-trip's clock; a drive cycle starts at 0 s.
@@ -286,11 +380,11 @@ pub fn build(p: &Population, opts: &BuildOptions) -> anyhow::Result<Built> {
         }
     }
     let summary = build_summary(p, &built);
-    Ok(Built {
+    Built {
         result: built,
         cycle,
         summary,
-    })
+    }
 }
 
 fn build_summary(p: &Population, built: &BuildResult) -> BuildSummary {
