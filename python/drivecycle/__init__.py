@@ -198,3 +198,28 @@ def run(inputs: Union[str, os.PathLike, Sequence[Union[str, os.PathLike]]],
                        vehicle=None if vehicle is None else os.fspath(vehicle),
                        candidates=candidates, seed=seed, duration_s=duration_s,
                        step_s=step_s, keep_non_driving=keep_non_driving)
+
+
+# The pieces of a run that a cluster spreads over its workers (drivecycle.spark uses them; see
+# docs/python.md, "Fleet scale"). Bytes cross between tasks; the driver assembles in order.
+from ._native import (  # noqa: E402
+    expand_inputs,
+    finish_run,
+    ingest_file,
+    member_stats,
+    merge_search,
+    population,
+    reduce_stats,
+    search_range,
+)
+
+__all__ += [
+    "expand_inputs",
+    "ingest_file",
+    "population",
+    "member_stats",
+    "reduce_stats",
+    "search_range",
+    "merge_search",
+    "finish_run",
+]

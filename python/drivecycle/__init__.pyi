@@ -55,3 +55,27 @@ def run(
     step_s: float = 1.0,
     keep_non_driving: bool = False,
 ) -> Dict[str, Any]: ...
+
+# Fleet scale: the pieces drivecycle.spark runs in its tasks (docs/python.md).
+def expand_inputs(inputs: Sequence[_Path]) -> List[str]:
+    """The input files, folders expanded, in the order ``drivecycle run`` reads them."""
+def ingest_file(path: _Path, *, step_s: float = 1.0) -> Tuple[bytes, Dict[str, Any], List[Tuple[str, pa.Table]]]:
+    """One file read and cleaned as ``drivecycle run`` does: (result bytes, its ingest.json
+    entry, [(trace slug, trace table)])."""
+def population(files: Sequence[bytes], *, keep_non_driving: bool = False) -> Tuple[bytes, int, List[str]]:
+    """The files' results (in input order) assembled: (population bytes, members, set aside)."""
+def member_stats(population: bytes, start: int, end: int) -> List[Tuple[int, Dict[str, Any], pa.Table]]:
+    """Members start..end: (member index, statistics part, micro-trips table) each."""
+def reduce_stats(parts: Sequence[Mapping[str, Any]]) -> Dict[str, Any]:
+    """The population's statistics from every member's part, in member order."""
+def search_range(population: bytes, start: int, end: int, *, candidates: int, seed: int = 1,
+                 duration_s: Optional[float] = None) -> Dict[str, Any]:
+    """Candidates start..end of the run's search: {ranges, rejected, best: [(score, index)]}."""
+def merge_search(parts: Sequence[Mapping[str, Any]], *, candidates: int, seed: int = 1,
+                 duration_s: Optional[float] = None) -> Dict[str, Any]:
+    """Search parts merged (any order gives the same)."""
+def finish_run(inputs: Sequence[_Path], out_dir: _Path, files: Sequence[bytes],
+               search: Mapping[str, Any], *, vehicle: Optional[_Path] = None,
+               candidates: int = 20000, seed: int = 1, duration_s: Optional[float] = None,
+               step_s: float = 1.0, keep_non_driving: bool = False) -> Dict[str, Any]:
+    """The rest of the run from the files' results and the merged search: run()'s folder."""

@@ -43,6 +43,17 @@ fn pipeline_error(e: anyhow::Error) -> PyErr {
 }
 
 pub fn run(inputs: &[PathBuf], out: &Path, vehicle: &Vehicle, o: &RunOptions) -> PyResult<Done> {
+    run_with(inputs, out, vehicle, o, &mut drivecycle_pipeline::Local)
+}
+
+/// [`run`] with ingest and build done by `engine` (`drivecycle_pipeline::run_with`).
+pub fn run_with(
+    inputs: &[PathBuf],
+    out: &Path,
+    vehicle: &Vehicle,
+    o: &RunOptions,
+    engine: &mut dyn drivecycle_pipeline::Engine,
+) -> PyResult<Done> {
     let options = drivecycle_pipeline::RunOptions {
         candidates: o.candidates,
         seed: o.seed,
@@ -60,7 +71,8 @@ pub fn run(inputs: &[PathBuf], out: &Path, vehicle: &Vehicle, o: &RunOptions) ->
         data.push(f.clone());
         Ok(())
     };
-    let done = drivecycle_pipeline::run(&job, &mut Quiet, &mut sink).map_err(pipeline_error)?;
+    let done = drivecycle_pipeline::run_with(&job, engine, &mut Quiet, &mut sink)
+        .map_err(pipeline_error)?;
     for f in &data {
         write(out, f)?;
     }

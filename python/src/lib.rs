@@ -3,6 +3,7 @@
 //! are handed over, not copied); result structs become dicts through their `Serialize`.
 
 mod convert;
+mod fleet;
 mod job;
 mod tables;
 
@@ -330,5 +331,15 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(load_cycle, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(fleet::expand_inputs, m)?)?;
+    m.add_function(wrap_pyfunction!(fleet::ingest_file, m)?)?;
+    m.add_function(wrap_pyfunction!(fleet::population, m)?)?;
+    m.add_function(wrap_pyfunction!(fleet::member_stats, m)?)?;
+    m.add_function(wrap_pyfunction!(fleet::reduce_stats, m)?)?;
+    m.add_function(wrap_pyfunction!(fleet::search_range, m)?)?;
+    m.add_function(wrap_pyfunction!(fleet::merge_search, m)?)?;
+    m.add_function(wrap_pyfunction!(fleet::finish_run, m)?)?;
+    m.add_function(wrap_pyfunction!(fleet::write_gps_ulog, m)?)?;
+    m.add_function(wrap_pyfunction!(fleet::write_trace_csv, m)?)?;
     Ok(())
 }

@@ -68,6 +68,18 @@ impl Default for RunOptions {
     }
 }
 
+impl RunOptions {
+    /// The candidate search's settings: what every part of a split search must share.
+    pub fn build_options(&self) -> BuildOptions {
+        BuildOptions {
+            candidates: self.candidates,
+            seed: self.seed,
+            duration_s: self.duration_s,
+            ..BuildOptions::default()
+        }
+    }
+}
+
 /// A run, checked and ready: its input files, vehicle and settings.
 #[derive(Debug, Clone)]
 pub struct Job {
@@ -144,12 +156,7 @@ impl Job {
 
     /// The candidate search's settings.
     pub fn build_options(&self) -> BuildOptions {
-        BuildOptions {
-            candidates: self.options.candidates,
-            seed: self.options.seed,
-            duration_s: self.options.duration_s,
-            ..BuildOptions::default()
-        }
+        self.options.build_options()
     }
 }
 

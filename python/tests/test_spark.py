@@ -1,0 +1,178 @@
+"""drivecycle.spark on a real Spark (PySpark, local[2]) against the single-machine
+`drivecycle run` (the CLI, the reference front end of the same library) on a generated fleet of
+210 logs: ULogs and trace CSVs written by the project's own writers, some damaged."""
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import pyarrow.dataset as ds
+import pytest
+
+import drivecycle
+from drivecycle.fleet import make_fleet
+
+pyspark = pytest.importorskip("pyspark", reason="pyspark is not installed (pip install pyspark)")
+
+from drivecycle import spark as dspark  # noqa: E402
+
+from test_drivecycle import cli  # noqa: E402
+
+N_LOGS = 210
+# Enough candidates for several search tasks of uneven size; kept small for a debug build.
+CANDIDATES = 3000
+SEED = 11
+
+
+@pytest.fixture(scope="module")
+def spark_session():
+    # local[2, 2]: two cores, and a failed task is tried again once (local mode otherwise
+    # gives up on the first failure).
+    s = dspark.session("local[2,2]", app="drivecycle-tests")
+    s.sparkContext.setLogLevel("ERROR")
+    yield s
+    s.stop()
+
+
+@pytest.fixture(scope="module")
+def fleet(tmp_path_factory):
+    root = tmp_path_factory.mktemp("fleet")
+    made = make_fleet(str(root / "fleet"), N_LOGS, seed=5)
+    # The single-machine reference, from the same working directory and input spelling.
+    subprocess.run([cli(), "run", "fleet", "-o", "cli", "--candidates", str(CANDIDATES),
+                    "--seed", str(SEED), "--no-png"], cwd=root, check=True,
+                   capture_output=True)
+    return root, made
+
+
+def spark_run(spark_session, root, out, monkeypatch, **kw):
+    monkeypatch.chdir(root)
+    return dspark.run(["fleet"], out, candidates=CANDIDATES, seed=SEED, spark=spark_session,
+                      search_tasks=5, **kw)
+
+
+@pytest.fixture(scope="module")
+def spark_out(spark_session, fleet):
+    root, _ = fleet
+    mp = pytest.MonkeyPatch()
+    try:
+        res = spark_run(spark_session, root, "spark", mp)
+    finally:
+        mp.undo()
+    return root, res
+
+
+def test_the_fleet_is_mixed_and_partly_damaged(fleet):
+    root, made = fleet
+    files = made["files"]
+    assert len(files) == N_LOGS
+    ulg = [f for f in files if f.endswith(".ulg")]
+    csv = [f for f in files if f.endswith(".csv")]
+    assert len(ulg) > 100 and len(csv) > 30
+    # Every twelfth from the seventh: 18 of 210, each of the five kinds at least three times.
+    kinds = list(made["damaged"].values())
+    assert len(kinds) == 18
+    assert all(kinds.count(k) >= 3 for k in set(kinds)) and len(set(kinds)) == 5
+
+
+def test_cycle_and_stats_equal_drivecycle_run(spark_out):
+    root, res = spark_out
+    for name in ["cycle.csv", "stats.json", "build.json", "ingest.json"]:
+        a = (root / "cli" / name).read_bytes()
+        b = (root / "spark" / name).read_bytes()
+        assert a == b, f"{name} differs from drivecycle run's"
+    traces = sorted(p.name for p in (root / "cli" / "traces").iterdir())
+    assert traces == sorted(p.name for p in (root / "spark" / "traces").iterdir())
+    # Several search tasks really ran, and several ingest tasks.
+    assert res["spark"]["tasks"]["search"] == 5
+    assert res["spark"]["tasks"]["ingest"] > 1
+
+
+def test_damaged_logs_are_reported_not_fatal(spark_out, fleet):
+    root, made = spark_out[0], fleet[1]
+    ingest = json.loads((root / "spark" / "ingest.json").read_text())
+    failed = {Path(i["path"]).name for i in ingest["inputs"] if i["error"]}
+    damaged = {Path(p).name for p in made["damaged"]}
+    # The unreadable ones fail with the file named; a truncated ULog still gives its first
+    # part (the reader stops at the cut), so it need not fail.
+    must_fail = {Path(p).name for p, k in made["damaged"].items() if k != "truncated_ulog"}
+    assert must_fail <= failed <= damaged
+    for i in ingest["inputs"]:
+        if Path(i["path"]).name in must_fail:
+            assert Path(i["path"]).name in i["error"] or "line" in i["error"], i["error"]
+
+
+def test_population_statistics_reduced_on_spark_equal_one_machine_s(spark_out):
+    root, res = spark_out
+    want = json.loads((root / "cli" / "stats.json").read_text())["population"]
+    got = res["spark"]["population_stats"]
+    assert got["name"] == want["name"] and got["samples"] == want["samples"]
+    for k, v in want.items():
+        if isinstance(v, float):
+            assert got[k] == v, k  # the sums are added in member order: bit for bit
+    # SAFD seconds added per member rather than per interval: equal to rounding.
+    for a, b in zip(got["safd"]["time_pct"], want["safd"]["time_pct"]):
+        assert abs(a - b) <= 1e-9 * max(1.0, abs(b))
+
+
+def test_parquet_tables_hold_every_trace_and_report(spark_out):
+    root, _ = spark_out
+    ingest = json.loads((root / "cli" / "ingest.json").read_text())
+    n_traces = sum(len(i["traces"]) for i in ingest["inputs"])
+    t = ds.dataset(root / "spark" / "parquet" / "traces", format="parquet",
+                   partitioning="hive").to_table()
+    assert len(set(t.column("source").to_pylist())) == n_traces
+    # Rows: every trace CSV's data lines.
+    rows = sum(len((root / "cli" / tr["csv"]).read_text().splitlines()) - 1
+               for i in ingest["inputs"] for tr in i["traces"])
+    assert t.num_rows == rows
+    rep = ds.dataset(root / "spark" / "parquet" / "reports", format="parquet").to_table()
+    files = set(rep.column("file").to_pylist())
+    assert len(files) == N_LOGS
+    failed = {r["file"] for r in rep.to_pylist() if r["status"] == "failed"}
+    assert failed == {i["path"] for i in ingest["inputs"] if not i["traces"]}
+
+
+def test_drivecycle_report_reads_the_spark_run(spark_out):
+    root, _ = spark_out
+    subprocess.run([cli(), "report", str(root / "spark"), "--no-png"], check=True,
+                   capture_output=True)
+    assert (root / "spark" / "report.html").stat().st_size > 10_000
+
+
+def test_a_task_that_fails_once_is_retried_and_the_answer_is_the_same(spark_session, fleet,
+                                                                      tmp_path, monkeypatch):
+    root, _ = fleet
+    markers = tmp_path / "markers"
+    markers.mkdir()
+    spark_run(spark_session, root, "retry", monkeypatch, _fail_once_dir=str(markers))
+    # One task of each stage failed on its first attempt (the marker says it was made).
+    made = sorted(p.name for p in markers.iterdir())
+    assert {m.split("-")[0] for m in made} == {"ingest", "stats", "search"}
+    for name in ["cycle.csv", "stats.json"]:
+        assert (root / "cli" / name).read_bytes() == (root / "retry" / name).read_bytes(), name
+
+
+def test_the_command_line_entry_point(spark_session, fleet, monkeypatch, capsys):
+    root, _ = fleet
+    monkeypatch.chdir(root)
+    # The active session is reused (as under spark-submit).
+    rc = dspark.main(["run", "fleet", "-o", "cmd", "--candidates", str(CANDIDATES), "--seed",
+                      str(SEED), "--search-tasks", "3"])
+    assert rc == 0
+    assert (root / "cli" / "cycle.csv").read_bytes() == (root / "cmd" / "cycle.csv").read_bytes()
+    assert "spark" in capsys.readouterr().out
+
+
+def test_a_search_that_misses_a_range_is_refused(fleet):
+    root, _ = fleet
+    files = drivecycle.expand_inputs([str(root / "fleet")])[:40]
+    blobs = [drivecycle.ingest_file(f)[0] for f in files]
+    pop, n, _ = drivecycle.population(blobs)
+    assert n > 0
+    a = drivecycle.search_range(pop, 0, 100, candidates=300, seed=1)
+    c = drivecycle.search_range(pop, 200, 300, candidates=300, seed=1)
+    merged = drivecycle.merge_search([a, c], candidates=300, seed=1)
+    with pytest.raises(drivecycle.DrivecycleError, match="not 0..300 once each"):
+        drivecycle.finish_run(files, str(root / "partial"), blobs, merged, candidates=300)
