@@ -6,7 +6,7 @@ cd "$(dirname "$0")/.."
 ROOT=$PWD
 VENV=$(realpath -m "${VENV:-python/.venv}")
 [ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
-"$VENV/bin/pip" install -q --disable-pip-version-check maturin pyarrow pytest pyulog numpy
+"$VENV/bin/pip" install -q --disable-pip-version-check maturin pyarrow pytest pyulog numpy pyspark duckdb
 # The tests compare with the CLI (the reference front end of the same library): debug is enough.
 cargo build -q -p drivecycle-cli
 # Debug: the suite runs in seconds either way, and a release build of arrow and the library

@@ -70,9 +70,10 @@ def test_the_fleet_is_mixed_and_partly_damaged(fleet):
     ulg = [f for f in files if f.endswith(".ulg")]
     csv = [f for f in files if f.endswith(".csv")]
     assert len(ulg) > 100 and len(csv) > 30
-    # Every twelfth from the seventh: 18 of 210, each of the five kinds at least three times.
+    # Every twelfth from the seventh (i = 6, 18, …, 198): 17 of 210, each of the five kinds
+    # three or four times.
     kinds = list(made["damaged"].values())
-    assert len(kinds) == 18
+    assert len(kinds) == 17
     assert all(kinds.count(k) >= 3 for k in set(kinds)) and len(set(kinds)) == 5
 
 
@@ -176,3 +177,28 @@ def test_a_search_that_misses_a_range_is_refused(fleet):
     merged = drivecycle.merge_search([a, c], candidates=300, seed=1)
     with pytest.raises(drivecycle.DrivecycleError, match="not 0..300 once each"):
         drivecycle.finish_run(files, str(root / "partial"), blobs, merged, candidates=300)
+
+
+def test_duckdb_reads_the_parquet_traces_as_one_table(spark_out):
+    duckdb = pytest.importorskip("duckdb", reason="duckdb is not installed (pip install duckdb)")
+    root, _ = spark_out
+    ingest = json.loads((root / "cli" / "ingest.json").read_text())
+    # Expected from drivecycle run's own trace CSVs: samples and the sum of speed_kmh per trace.
+    want = {}
+    for i in ingest["inputs"]:
+        for tr in i["traces"]:
+            lines = (root / "cli" / tr["csv"]).read_text().splitlines()[1:]
+            want[tr["name"]] = (len(lines), sum(float(x.split(",")[1]) for x in lines))
+    glob = str(root / "spark" / "parquet" / "traces" / "**" / "*.parquet")
+    con = duckdb.connect()
+    n, sources, speed = con.execute(
+        f"SELECT count(*), count(DISTINCT source), sum(speed_kmh) FROM "
+        f"read_parquet('{glob}', hive_partitioning = true)").fetchone()
+    assert n == sum(v[0] for v in want.values())
+    assert sources == len(want)
+    # The CSV rounds speed to 3 decimals: within 0.0005 km/h a sample.
+    assert abs(speed - sum(v[1] for v in want.values())) <= 5e-4 * n
+    failed = con.execute(
+        f"SELECT count(*) FROM read_parquet('{root / 'spark' / 'parquet' / 'reports'}/*.parquet')"
+        " WHERE status = 'failed'").fetchone()[0]
+    assert failed == sum(1 for i in ingest["inputs"] if not i["traces"])
