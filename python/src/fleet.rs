@@ -321,14 +321,23 @@ pub fn write_gps_ulog(
     start_utc_s: f64,
 ) -> PyResult<()> {
     let n = time_s.len();
-    if [lat_deg.len(), lon_deg.len(), alt_m.len(), speed_mps.len(), fix_type.len()]
-        .iter()
-        .any(|&k| k != n)
+    if [
+        lat_deg.len(),
+        lon_deg.len(),
+        alt_m.len(),
+        speed_mps.len(),
+        fix_type.len(),
+    ]
+    .iter()
+    .any(|&k| k != n)
     {
-        return Err(fail("write_gps_ulog: every column needs one value per sample"));
+        return Err(fail(
+            "write_gps_ulog: every column needs one value per sample",
+        ));
     }
     let bad = |e: String| fail(format!("{}: {e}", path.display()));
-    let f = drivecycle_ulog::Format::parse(FLEET_GPS_FORMAT.as_bytes()).map_err(|e| bad(e.to_string()))?;
+    let f = drivecycle_ulog::Format::parse(FLEET_GPS_FORMAT.as_bytes())
+        .map_err(|e| bad(e.to_string()))?;
     let mut formats = std::collections::HashMap::new();
     formats.insert(f.name.clone(), f);
     let layout = drivecycle_ulog::Layout::flatten("vehicle_gps_position", &formats).map_err(bad)?;
@@ -352,7 +361,11 @@ pub fn write_gps_ulog(
         layout.set(&mut row, "eph", if fix_type[k] >= 3 { 1.8 } else { 99.0 });
         layout.set(&mut row, "vel_m_s", speed_mps[k]);
         layout.set(&mut row, "fix_type", f64::from(fix_type[k]));
-        layout.set(&mut row, "satellites_used", if fix_type[k] >= 3 { 12.0 } else { 3.0 });
+        layout.set(
+            &mut row,
+            "satellites_used",
+            if fix_type[k] >= 3 { 12.0 } else { 3.0 },
+        );
         w.data(0, &row).map_err(io)?;
     }
     let bytes = w.finish().map_err(io)?;
@@ -375,7 +388,9 @@ pub fn write_trace_csv(
         .iter()
         .any(|&k| k != n)
     {
-        return Err(fail("write_trace_csv: every column needs one value per sample"));
+        return Err(fail(
+            "write_trace_csv: every column needs one value per sample",
+        ));
     }
     let trace = drivecycle_trace::Trace {
         name: path.display().to_string(),

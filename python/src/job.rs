@@ -87,7 +87,10 @@ pub fn run_with(
         manifest: Some(folder::manifest(data.iter().chain(&rendered.files))),
         ..done.results.info.clone()
     };
-    write(out, &folder::json(files::RUN_JSON, &info).map_err(pipeline_error)?)?;
+    write(
+        out,
+        &folder::json(files::RUN_JSON, &info).map_err(pipeline_error)?,
+    )?;
     Ok(Done {
         out_dir: out.to_path_buf(),
         done,
@@ -103,7 +106,10 @@ pub fn to_python(py: Python<'_>, d: Done) -> PyResult<Bound<'_, PyAny>> {
     out.set_item("report", d.out_dir.join(files::REPORT_HTML))?;
     out.set_item("inputs", convert::any(py, &r.ingest.inputs)?)?;
     out.set_item("set_aside", &d.done.population.set_aside)?;
-    out.set_item("cycle", convert::table(py, tables::cycle(&d.done.built.cycle)?)?)?;
+    out.set_item(
+        "cycle",
+        convert::table(py, tables::cycle(&d.done.built.cycle)?)?,
+    )?;
     out.set_item("build", convert::dict(py, &d.done.built.result)?)?;
     out.set_item("stats", convert::any(py, &r.stats)?)?;
     out.set_item("analysis", convert::any(py, &r.analysis.cycles)?)?;
