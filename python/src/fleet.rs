@@ -166,10 +166,8 @@ pub fn member_stats<'py>(
 ) -> PyResult<Bound<'py, PyList>> {
     let members = members_of(&population)?;
     let so = StatsOptions::default();
-    let end = end.min(members.len());
     let out = PyList::empty(py);
-    for k in start..end {
-        let c = &members[k];
+    for (k, c) in members.iter().enumerate().take(end).skip(start) {
         let part = drivecycle_cycle::member_partial(c, &so).map_err(|e| error(&e))?;
         let trips = drivecycle_cycle::split_microtrips(c, k, &Thresholds::default())
             .map_err(|e| error(&e))?;
