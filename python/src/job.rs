@@ -43,6 +43,17 @@ fn pipeline_error(e: anyhow::Error) -> PyErr {
 }
 
 pub fn run(inputs: &[PathBuf], out: &Path, vehicle: &Vehicle, o: &RunOptions) -> PyResult<Done> {
+    run_with(inputs, out, vehicle, o, &mut drivecycle_pipeline::Local)
+}
+
+/// [`run`] with ingest and build done by `engine` (`drivecycle_pipeline::run_with`).
+pub fn run_with(
+    inputs: &[PathBuf],
+    out: &Path,
+    vehicle: &Vehicle,
+    o: &RunOptions,
+    engine: &mut dyn drivecycle_pipeline::Engine,
+) -> PyResult<Done> {
     let options = drivecycle_pipeline::RunOptions {
         candidates: o.candidates,
         seed: o.seed,
@@ -61,7 +72,8 @@ pub fn run(inputs: &[PathBuf], out: &Path, vehicle: &Vehicle, o: &RunOptions) ->
         data.push(f.clone());
         Ok(())
     };
-    let done = drivecycle_pipeline::run(&job, &mut Quiet, &mut sink).map_err(pipeline_error)?;
+    let done = drivecycle_pipeline::run_with(&job, engine, &mut Quiet, &mut sink)
+        .map_err(pipeline_error)?;
     for f in &data {
         write(out, f)?;
     }
@@ -76,7 +88,10 @@ pub fn run(inputs: &[PathBuf], out: &Path, vehicle: &Vehicle, o: &RunOptions) ->
         manifest: Some(folder::manifest(data.iter().chain(&rendered.files))),
         ..done.results.info.clone()
     };
-    write(out, &folder::json(files::RUN_JSON, &info).map_err(pipeline_error)?)?;
+    write(
+        out,
+        &folder::json(files::RUN_JSON, &info).map_err(pipeline_error)?,
+    )?;
     Ok(Done {
         out_dir: out.to_path_buf(),
         done,
@@ -92,7 +107,10 @@ pub fn to_python(py: Python<'_>, d: Done) -> PyResult<Bound<'_, PyAny>> {
     out.set_item("report", d.out_dir.join(files::REPORT_HTML))?;
     out.set_item("inputs", convert::any(py, &r.ingest.inputs)?)?;
     out.set_item("set_aside", &d.done.population.set_aside)?;
-    out.set_item("cycle", convert::table(py, tables::cycle(&d.done.built.cycle)?)?)?;
+    out.set_item(
+        "cycle",
+        convert::table(py, tables::cycle(&d.done.built.cycle)?)?,
+    )?;
     out.set_item("build", convert::dict(py, &d.done.built.result)?)?;
     out.set_item("stats", convert::any(py, &r.stats)?)?;
     out.set_item("analysis", convert::any(py, &r.analysis.cycles)?)?;

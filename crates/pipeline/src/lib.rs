@@ -74,6 +74,18 @@ impl Default for RunOptions {
     }
 }
 
+impl RunOptions {
+    /// The candidate search's settings: what every part of a split search must share.
+    pub fn build_options(&self) -> BuildOptions {
+        BuildOptions {
+            candidates: self.candidates,
+            seed: self.seed,
+            duration_s: self.duration_s,
+            ..BuildOptions::default()
+        }
+    }
+}
+
 /// A run, checked and ready: its input files, vehicle and settings.
 #[derive(Debug, Clone)]
 pub struct Job {
@@ -153,12 +165,7 @@ impl Job {
 
     /// The candidate search's settings.
     pub fn build_options(&self) -> BuildOptions {
-        BuildOptions {
-            candidates: self.options.candidates,
-            seed: self.options.seed,
-            duration_s: self.options.duration_s,
-            ..BuildOptions::default()
-        }
+        self.options.build_options()
     }
 }
 
@@ -210,13 +217,50 @@ pub struct Done {
 /// Where a run's files go as each stage makes them (see [`run`]).
 pub type Sink<'a> = dyn FnMut(&folder::OutFile) -> anyhow::Result<()> + 'a;
 
+/// Where a run's two heavy stages run: reading and cleaning the logs, and the candidate search
+/// with its build. The defaults are this machine's ([`Local`]); a cluster front end (Python's
+/// `drivecycle.spark`) reads the files and searches the candidate ranges on its workers and
+/// hands the results in here, so the rest of the job, its files and report are `run`'s own.
+pub trait Engine {
+    /// The inputs read and cleaned ([`stages::ingest`]).
+    fn ingest(&mut self, job: &Job) -> anyhow::Result<Ingested> {
+        stages::ingest_private(&job.inputs, &job.clean, job.options.privacy.as_ref())
+    }
+
+    /// The population's cycle built ([`stages::build_counted`]), adding to `done` the
+    /// candidates assessed as the search goes.
+    fn build(
+        &mut self,
+        population: &Population,
+        opts: &BuildOptions,
+        done: &std::sync::atomic::AtomicUsize,
+    ) -> anyhow::Result<Built> {
+        stages::build_counted(population, opts, done)
+    }
+}
+
+/// Every stage on this machine.
+pub struct Local;
+
+impl Engine for Local {}
+
 /// Runs every stage of `job` in order. Each file of the run folder is given to `sink` as soon
 /// as its stage has made it: the traces and `ingest.json` before the candidate search starts,
 /// the other results and `run.json` (without its manifest) at the end. The report is not
 /// drawn: see [`report::render`].
 pub fn run(job: &Job, p: &mut dyn Progress, sink: &mut Sink<'_>) -> anyhow::Result<Done> {
+    run_with(job, &mut Local, p, sink)
+}
+
+/// [`run`] with ingest and build done by `engine`.
+pub fn run_with(
+    job: &Job,
+    engine: &mut dyn Engine,
+    p: &mut dyn Progress,
+    sink: &mut Sink<'_>,
+) -> anyhow::Result<Done> {
     p.start("reading and cleaning the logs");
-    let ingested = stages::ingest_private(&job.inputs, &job.clean, job.options.privacy.as_ref())?;
+    let ingested = engine.ingest(job)?;
     for f in folder::ingest_files(&ingested.summary, &ingested.traces)? {
         sink(&f)?;
     }
@@ -254,7 +298,7 @@ pub fn run(job: &Job, p: &mut dyn Progress, sink: &mut Sink<'_>) -> anyhow::Resu
         job.options.candidates
     ));
     let counter = p.counter(job.options.candidates as u64);
-    let built = stages::build_counted(&population, &job.build_options(), &counter)?;
+    let built = engine.build(&population, &job.build_options(), &counter)?;
     for w in &built.result.warnings {
         p.note(&format!("warning: {}", w.message));
     }
