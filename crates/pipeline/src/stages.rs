@@ -527,7 +527,8 @@ pub fn simulate(
             format!("energy_net_kwh_regen_{:.0}", share * 100.0),
             r.steps
                 .iter()
-                .map(|s| s.energy_out_kwh - s.energy_regen_kwh)
+                // Net at the terminals, out − in: the quantity of regen.json's battery_net_kwh.
+                .map(|s| s.energy_out_kwh - s.energy_in_kwh)
                 .collect(),
         )
     }));

@@ -11,7 +11,7 @@ pub mod html;
 mod png;
 
 pub use chart::{
-    bar_chart, line_chart, palette_hex, route_map, scatter_chart, speed_trace, BarChart, BarSeries,
+    bar_chart, contour, line_chart, palette_hex, route_map, scatter_chart, speed_trace, BarChart, BarSeries,
     LineChart, RefLine, RouteMap, ScatterChart, Series, Span, SpeedTrace, Style, Svg, DEFAULT_SIZE,
 };
 pub use error::ReportError;

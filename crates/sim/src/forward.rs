@@ -63,6 +63,10 @@ pub struct Step {
     pub energy_out_kwh: f64,
     /// Energy recovered by regenerative braking so far, kWh.
     pub energy_regen_kwh: f64,
+    /// Energy into the battery terminals so far (charging by regeneration), kWh; the net energy
+    /// so far is `energy_out_kwh - energy_in_kwh`.
+    #[serde(default)]
+    pub energy_in_kwh: f64,
     /// Open-circuit voltage over the step (read at its start), V.
     pub open_circuit_voltage_v: f64,
     /// Cell temperature at the end of the step, °C (the ambient temperature without
@@ -1027,6 +1031,7 @@ fn run_in<const EXT: bool>(
                 soc_pct: pt.battery.soc_pct,
                 energy_out_kwh: acc.e.battery_out_kwh / J_PER_KWH,
                 energy_regen_kwh: acc.e.regen_kwh / J_PER_KWH,
+                energy_in_kwh: acc.e.battery_in_kwh / J_PER_KWH,
                 open_circuit_voltage_v: pt.battery.voc_v,
                 cell_temperature_c: pt.battery.temperature_c,
             });

@@ -5,6 +5,7 @@
 //! back from the folder it wrote, `report DIR` from the folder as it is, so both give the same
 //! bytes.
 
+mod motor;
 mod sections;
 
 use std::path::Path;
@@ -108,7 +109,7 @@ pub fn compose(r: &RunResults, progress: &mut dyn FnMut(&str)) -> Composed {
             r.info.vehicle
         )],
         footer: format!(
-            "Made by {} (drivecycle run, seed {}, {} candidates). Re-render with `drivecycle report DIR`.",
+            "Made by {} (drivecycle run, seed {}, {} candidates). Draw it again from this folder with: drivecycle report DIR",
             r.info.tool, r.info.seed, r.info.candidates
         ),
         ..Document::default()

@@ -5,14 +5,14 @@ use std::path::Path;
 
 use drivecycle_report::html::{Block, Cell, Column, Mark, Section, Table};
 use drivecycle_report::{
-    bar_chart, line_chart, scatter_chart, speed_trace, BarChart, BarSeries, LineChart,
-    ScatterChart, Series, Span, SpeedTrace, Style,
+    bar_chart, contour, line_chart, speed_trace, BarChart, BarSeries, LineChart,
+    Series, Span, SpeedTrace, Style,
 };
 use drivecycle_sim::SweepRow;
 use drivecycle_trace::Trace;
 use serde_json::Value;
 
-use super::{distance_duration, f, flatten, opt, speed_kmh, Charts};
+use super::{distance_duration, f, flatten, motor, opt, speed_kmh, Charts};
 use crate::results::{
     AnalysisFile, BuildSummary, IngestSummary, MotorLimits, RegenRun, RunResults, SeriesTable,
     StatRow, StatsSummary, SweepFile,
@@ -472,8 +472,7 @@ fn analysis_tables(a: &AnalysisFile) -> Vec<Block> {
     ]
 }
 
-/// One line per gear of `cols` (`(gear, values)`), highest gear drawn first so the lower gears,
-/// which need less torque, stay visible.
+/// One panel per gear of `cols` (`(gear, values)`), on shared axes, with the motor's limit.
 fn per_gear_chart(
     title: &str,
     y_label: &str,
@@ -482,8 +481,11 @@ fn per_gear_chart(
     peak_torque_nm: f64,
 ) -> Result<drivecycle_report::Svg, drivecycle_report::ReportError> {
     let labels: Vec<String> = cols.iter().map(|(k, _)| format!("gear {k}")).collect();
+    // One panel per gear on the same axes: five lines on one axis tangle.
+    let height = 100 + 190 * u32::try_from(cols.len()).unwrap_or(5);
     let mut chart = LineChart::new(title, "time (s)", y_label)
-        .reversed()
+        .panels()
+        .size(960, height)
         .ref_line("motor peak torque", peak_torque_nm);
     for (i, (_, y)) in cols.iter().enumerate() {
         chart = chart.series(Series::new(&labels[i], time_s, y).color(i));
@@ -603,14 +605,20 @@ pub(super) fn simulation(r: &RunResults, charts: &mut Charts) -> Section {
     let tq = col(|s| s.torque_nm);
     let v = col(|s| s.speed_kmh);
     let target = col(|s| s.target_speed_kmh);
+    // The simulated speed first, the cycle dashed on top of it: where the driver keeps up the
+    // two coincide, and a solid line under a dashed one shows both.
     blocks.push(
         charts.add_or_note(
             "speed_follow",
-            "Cycle speed and the speed the simulated driver achieved",
+            "Cycle speed (dashed, on top) and the speed the simulated driver achieved",
             line_chart(
                 &LineChart::new("Speed: cycle and simulated", "time (s)", "speed (km/h)")
-                    .series(Series::new("cycle", &t, &target).color(9))
-                    .series(Series::new("simulated vehicle", &t, &v).color(0)),
+                    .series(Series::new("simulated vehicle", &t, &v).color(0))
+                    .series(
+                        Series::new("cycle", &t, &target)
+                            .style(Style::Dashed)
+                            .color(1),
+                    ),
             ),
         ),
     );
@@ -653,39 +661,70 @@ pub(super) fn simulation(r: &RunResults, charts: &mut Charts) -> Section {
             ),
         ),
     );
-    blocks.push(
-        charts.add_or_note(
-            "torque_speed",
-            "Motor torque against vehicle speed, one dot per step (the study's Figure 34)",
-            scatter_chart(&ScatterChart(
-                LineChart::new(
-                    "Motor torque against vehicle speed",
-                    "vehicle speed (km/h)",
-                    "motor torque (N·m)",
-                )
-                .series(Series::new("steps", &v, &tq)),
-            )),
-        ),
-    );
-    blocks.push(
-        charts.add_or_note(
-            "power_speed",
-            "Motor power against vehicle speed, one dot per step (the study's Figure 34)",
-            scatter_chart(&ScatterChart(
-                LineChart::new(
-                    "Motor power against vehicle speed",
-                    "vehicle speed (km/h)",
-                    "motor shaft power (kW)",
-                )
-                .series(Series::new("steps", &v, &pm).color(1)),
-            )),
-        ),
-    );
+    for (stem, power) in [("torque_speed", false), ("power_speed", true)] {
+        blocks.push(operating_points(r, stem, power, &v, if power { &pm } else { &tq }, charts));
+    }
     Section {
         id: "simulation".into(),
         heading: "Forward simulation".into(),
         blocks,
     }
+}
+
+/// Torque (or power) against vehicle speed, one dot per step, inside the motor's envelope in the
+/// gear run, with the motor's efficiency contours (the study's Figure 34).
+fn operating_points(
+    r: &RunResults,
+    stem: &str,
+    power: bool,
+    speed_kmh: &[f64],
+    y: &[f64],
+    charts: &mut Charts,
+) -> Block {
+    let gear = r.summary.gear;
+    let (what, y_label) = if power {
+        ("Motor power", "motor shaft power (kW)")
+    } else {
+        ("Motor torque", "motor torque (N·m)")
+    };
+    let title = format!("{what} against vehicle speed, gear {gear}");
+    let env = motor::envelope(&r.vehicle, gear);
+    let env_label = format!("motor envelope, gear {gear}");
+    let grid = motor::efficiency_grid(&r.vehicle, gear, power);
+    let levels = grid.as_ref().map(|g| motor::levels(&g.2)).unwrap_or_default();
+    let lines: Vec<(String, (Vec<f64>, Vec<f64>))> = match &grid {
+        Some((gx, gy, z)) => levels
+            .iter()
+            .map(|l| {
+                (
+                    format!("efficiency {} %", f(l * 100.0, 0)),
+                    contour(gx, gy, z, *l),
+                )
+            })
+            .collect(),
+        None => Vec::new(),
+    };
+    let mut chart = LineChart::new(&title, "vehicle speed (km/h)", y_label)
+        .series(Series::new("steps", speed_kmh, y).style(Style::Points).color(if power { 1 } else { 0 }));
+    for (i, (label, (x, yy))) in lines.iter().enumerate() {
+        chart = chart.series(Series::new(label, x, yy).style(Style::Dashed).color(6 + i));
+    }
+    if let Some(e) = &env {
+        let ey = if power { &e.power_kw } else { &e.torque_nm };
+        chart = chart.series(Series::new(&env_label, &e.speed_kmh, ey).color(2));
+    }
+    let model = if r.vehicle.motor.efficiency_map.is_some() {
+        "its efficiency map"
+    } else {
+        "its loss model"
+    };
+    charts.add_or_note(
+        stem,
+        &format!(
+            "{what} against vehicle speed, one dot per step, inside the motor's envelope in gear              {gear} (peak torque to base speed, constant power above, up to the top speed), with              the motor's efficiency from {model} as contours (the study's Figure 34)"
+        ),
+        line_chart(&chart),
+    )
 }
 
 fn regen_table(runs: &[RegenRun]) -> Block {
@@ -750,11 +789,37 @@ pub(super) fn regeneration(runs: &[RegenRun], c: &SeriesTable, charts: &mut Char
             energy = energy.series(if *k == 0 { s.style(Style::Dashed) } else { s });
         }
     }
-    blocks.push(charts.add_or_note(
-        "energy_regen",
-        "Cumulative net battery energy; the gap to the dashed 0 % line is what regeneration saves (the study's Figures 43 and 48)",
-        line_chart(&energy),
-    ));
+    // What regeneration saves, read from the table's own numbers: battery energy at 0 % less
+    // battery energy at each share (both out − in at the terminals).
+    let net = |share: f64| {
+        runs.iter()
+            .find(|r| (r.regen_share - share).abs() < 1e-9)
+            .map(|r| r.summary.energy.battery_net_kwh)
+    };
+    let saves: Vec<String> = runs
+        .iter()
+        .filter(|r| r.regen_share > 0.0)
+        .filter_map(|r| {
+            let base = net(0.0)?;
+            Some(format!(
+                "{} kWh at {} %",
+                f(base - r.summary.energy.battery_net_kwh, 3),
+                f(r.regen_share * 100.0, 0)
+            ))
+        })
+        .collect();
+    let caption = if saves.is_empty() {
+        "Cumulative net battery energy, out − in at the terminals (the study's Figures 43 and 48)"
+            .to_string()
+    } else {
+        format!(
+            "Cumulative net battery energy, out − in at the terminals; the gap to the dashed 0 % \
+             line at the end is what regeneration saves: {} (the table's battery energy at 0 % \
+             less that at each share; the study's Figures 43 and 48)",
+            saves.join(", ")
+        )
+    };
+    blocks.push(charts.add_or_note("energy_regen", &caption, line_chart(&energy)));
     let cats: Vec<String> = runs
         .iter()
         .map(|r| format!("regen {} %", f(r.regen_share * 100.0, 0)))
@@ -845,7 +910,13 @@ pub(super) fn sweeps(sw: &SweepFile, motor: &MotorLimits, charts: &mut Charts) -
                 .collect();
             let quantity = set.label.split(" (").next().unwrap_or(&set.label);
             let title = format!("{what} against {quantity}");
-            let mut chart = LineChart::new(&title, &set.label, y_label);
+            // A dimensionless parameter still says so on its axis.
+            let x_label = if set.label.contains('(') {
+                set.label.clone()
+            } else {
+                format!("{} (–)", set.label)
+            };
+            let mut chart = LineChart::new(&title, &x_label, y_label);
             for (c, (x, y)) in cycles.iter().zip(&data) {
                 chart = chart.series(Series::new(c, x, y).style(Style::LineMarkers));
             }

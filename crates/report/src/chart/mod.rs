@@ -5,11 +5,13 @@
 //! the bundled font ([`crate::FONT_TTF`]).
 
 mod bar;
+mod contour;
 mod line;
 mod route;
 mod trace;
 
 pub use bar::{bar_chart, BarChart, BarSeries};
+pub use contour::contour;
 pub use line::{line_chart, scatter_chart, LineChart, RefLine, ScatterChart, Series, Style};
 pub use route::{route_map, RouteMap};
 pub use trace::{speed_trace, Span, SpeedTrace};
@@ -43,6 +45,30 @@ impl Svg {
     #[cfg(feature = "png")]
     pub fn to_png(&self, scale: f32) -> Result<Vec<u8>, ReportError> {
         crate::png::render(&self.text, scale)
+    }
+}
+
+impl Svg {
+    /// The marker text that [`Svg::splice`] replaces with element `i`.
+    pub(crate) fn marker(i: usize) -> String {
+        format!("@@dc{i}@@")
+    }
+
+    /// Replaces the `<text>` element holding each marker with its element, so hand-written
+    /// elements keep their place in the drawing order.
+    pub(crate) fn splice(mut self, elements: &[String]) -> Svg {
+        for (i, e) in elements.iter().enumerate() {
+            let marker = Svg::marker(i);
+            let Some(at) = self.text.find(&marker) else {
+                continue;
+            };
+            let start = self.text[..at].rfind("<text").unwrap_or(at);
+            let end = self.text[at..]
+                .find("</text>")
+                .map_or(at + marker.len(), |e| at + e + "</text>".len());
+            self.text.replace_range(start..end, e);
+        }
+        self
     }
 }
 
