@@ -570,3 +570,199 @@ fn report_names_a_damaged_result_file_and_writes_nothing() {
         "{err}"
     );
 }
+
+/// A chart of the shared run, as SVG text.
+fn chart(name: &str) -> String {
+    let p = results().dir.join("charts").join(format!("{name}.svg"));
+    std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// The value of attribute `name` in an SVG element's text.
+fn attr<'a>(element: &'a str, name: &str) -> Option<&'a str> {
+    let key = format!(" {name}=\"");
+    let at = element.find(&key)? + key.len();
+    element[at..].split('"').next()
+}
+
+/// Every hand-drawn line of a chart: its series name, panel, and points in data units (read
+/// back through its `data-map`).
+fn lines_of(svg: &str) -> Vec<(String, Option<String>, Vec<(f64, f64)>)> {
+    svg.split("<polyline")
+        .skip(1)
+        .filter_map(|e| {
+            let e = &e[..e.find("/>")?];
+            let series = attr(e, "data-series")?.to_string();
+            let m: Vec<f64> = attr(e, "data-map")?
+                .split(' ')
+                .map(|v| v.parse().expect("map number"))
+                .collect();
+            let inv = |p: f64, lo: f64, hi: f64, p0: f64, p1: f64| lo + (p - p0) / (p1 - p0) * (hi - lo);
+            let pts = attr(e, "points")?
+                .split(' ')
+                .filter_map(|xy| {
+                    let (a, b) = xy.split_once(',')?;
+                    let (a, b): (f64, f64) = (a.parse().ok()?, b.parse().ok()?);
+                    Some((inv(a, m[0], m[1], m[2], m[3]), inv(b, m[4], m[5], m[6], m[7])))
+                })
+                .collect();
+            Some((series, attr(e, "data-panel").map(String::from), pts))
+        })
+        .collect()
+}
+
+#[test]
+fn the_regeneration_chart_and_csv_agree_with_the_regeneration_table() {
+    let r = results();
+    let runs = json(&r.dir, "regen.json");
+    let runs = runs.as_array().expect("regen runs");
+    let (names, cols) = columns(&r.dir.join("sim_regen.csv"));
+    let energy = chart("energy_regen");
+    let lines = lines_of(&energy);
+    let html = std::fs::read_to_string(r.dir.join("report.html")).expect("report.html");
+    let net = |x: &Value| num(&x["summary"]["energy"], "battery_net_kwh");
+    for x in runs {
+        let share = (num(x, "regen_share") * 100.0).round();
+        let e = &x["summary"]["energy"];
+        // The table's battery energy is out − in at the terminals (regen.json).
+        let want = num(e, "battery_out_kwh") - num(e, "battery_in_kwh");
+        assert!((net(x) - want).abs() < 1e-9);
+        let csv_last = *col(&names, &cols, &format!("energy_net_kwh_regen_{share}"))
+            .last()
+            .expect("rows");
+        assert!(
+            (csv_last - want).abs() < 1e-9,
+            "sim_regen.csv at {share} %: {csv_last} against out − in {want}"
+        );
+        // The chart's line ends there too (to the SVG's 0.01 px).
+        let (_, _, pts) = lines
+            .iter()
+            .find(|l| l.0 == format!("regen {share} %"))
+            .unwrap_or_else(|| panic!("no line for {share} %"));
+        let end = pts.last().expect("points").1;
+        assert!((end - want).abs() < 2e-3, "chart {end} against {want}");
+        // The caption's saving is the table's 0 % energy less this share's.
+        if share > 0.0 {
+            let saves = format!("{:.3} kWh at {share} %", net(&runs[0]) - net(x));
+            assert!(html.contains(&saves), "the caption does not say {saves}");
+        }
+    }
+}
+
+#[test]
+fn the_cycle_line_is_drawn_dashed_over_the_simulated_speed() {
+    let svg = chart("speed_follow");
+    let sim = svg.find("data-series=\"simulated vehicle\"").expect("simulated line");
+    let cycle = svg.find("data-series=\"cycle\"").expect("cycle line");
+    assert!(cycle > sim, "the cycle is drawn first, under the simulated speed");
+    let e = &svg[cycle..];
+    let e = &e[..e.find("/>").expect("end")];
+    assert!(e.contains("stroke-dasharray"), "the cycle line is not dashed");
+}
+
+#[test]
+fn smooth_curves_are_drawn_at_sub_pixel_precision() {
+    // Plotters rounds to whole pixels: a state of charge falling 5 % over 300 px was a staircase.
+    for name in ["soc_regen", "steady_torque", "steady_power"] {
+        let svg = chart(name);
+        let pts: Vec<&str> = svg
+            .split("points=\"")
+            .skip(1)
+            .filter(|_| true)
+            .flat_map(|p| p.split('"').next().unwrap_or("").split(' '))
+            .collect();
+        let fractional = pts
+            .iter()
+            .filter(|p| p.split(',').any(|v| v.contains('.') && !v.ends_with(".00")))
+            .count();
+        assert!(fractional > 50, "{name}: {fractional} sub-pixel points");
+    }
+}
+
+#[test]
+fn per_gear_charts_are_one_panel_per_gear() {
+    let a = json(&results().dir, "analysis.json");
+    let gears = a["gear_speeds"].as_array().expect("gears").len();
+    for name in ["torque_gears", "torque_demand_gears"] {
+        let panels: std::collections::BTreeSet<String> = lines_of(&chart(name))
+            .into_iter()
+            .filter_map(|l| l.1)
+            .collect();
+        assert_eq!(panels.len(), gears, "{name}: panels {panels:?}");
+    }
+}
+
+#[test]
+fn operating_point_charts_carry_the_motor_envelope_and_efficiency_contours() {
+    let a = json(&results().dir, "analysis.json");
+    let m = &a["motor"];
+    let g = &a["gear_speeds"][1];
+    // The default vehicle runs in gear 2: Table 6's 114.02 km/h at 6000 rpm is the top speed.
+    for (name, peak) in [
+        ("torque_speed", num(m, "peak_torque_nm")),
+        ("power_speed", num(m, "peak_power_kw")),
+    ] {
+        let lines = lines_of(&chart(name));
+        let env: Vec<(f64, f64)> = lines
+            .iter()
+            .filter(|l| l.0 == "motor envelope, gear 2")
+            .flat_map(|l| l.2.clone())
+            .collect();
+        assert!(!env.is_empty(), "{name}: no envelope");
+        let top = env.iter().map(|p| p.1).fold(f64::MIN, f64::max);
+        assert!((top - peak).abs() < 1e-3 * peak, "{name}: envelope top {top}, motor {peak}");
+        let v_max = env.iter().map(|p| p.0).fold(f64::MIN, f64::max);
+        assert!(
+            (v_max - num(g, "speed_at_max_rpm_kmh")).abs() < 0.1,
+            "{name}: envelope ends at {v_max} km/h"
+        );
+        assert!(
+            lines.iter().any(|l| l.0.starts_with("efficiency ")),
+            "{name}: no efficiency contour"
+        );
+    }
+}
+
+#[test]
+fn reference_labels_keep_off_the_data() {
+    let svg = chart("sweep_mass_kg_power");
+    let at = svg.find(">\nmotor limit\n</text>").expect("label");
+    let tag = &svg[svg[..at].rfind("<text").expect("text")..at];
+    let x: f64 = attr(tag, "x").and_then(|v| v.parse().ok()).expect("x");
+    let y: f64 = attr(tag, "y").and_then(|v| v.parse().ok()).expect("y");
+    let right = attr(tag, "text-anchor") == Some("end");
+    // The label's box: about 80 px wide, 14 px tall, above its anchor point.
+    let (x0, x1) = if right { (x - 80.0, x) } else { (x, x + 80.0) };
+    for c in svg.split("<circle").skip(1) {
+        let cx: f64 = attr(c, "cx").and_then(|v| v.parse().ok()).unwrap_or(f64::NAN);
+        let cy: f64 = attr(c, "cy").and_then(|v| v.parse().ok()).unwrap_or(f64::NAN);
+        assert!(
+            !(cx > x0 - 4.0 && cx < x1 + 4.0 && cy > y - 20.0 && cy < y + 8.0),
+            "a data point at ({cx}, {cy}) is under the label at ({x}, {y})"
+        );
+    }
+}
+
+#[test]
+fn every_line_chart_names_units_on_both_axes_and_the_footer_is_plain_text() {
+    let dir = results().dir.join("charts");
+    for e in std::fs::read_dir(&dir).expect("charts") {
+        let p = e.expect("entry").path();
+        if p.extension().is_none_or(|x| x != "svg") {
+            continue;
+        }
+        let svg = std::fs::read_to_string(&p).expect("svg");
+        for e in svg.split("<polyline").skip(1).filter(|e| e.contains("data-x=")) {
+            for axis in ["data-x", "data-y"] {
+                let label = attr(e, axis).unwrap_or("");
+                assert!(
+                    label.contains('(') && label.ends_with(')'),
+                    "{}: axis {label:?} has no unit",
+                    p.display()
+                );
+            }
+        }
+    }
+    let html = std::fs::read_to_string(results().dir.join("report.html")).expect("html");
+    let footer = &html[html.find("<footer>").expect("footer")..];
+    assert!(!footer.contains('`'), "raw Markdown in the footer");
+}
