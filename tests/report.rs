@@ -766,3 +766,68 @@ fn every_line_chart_names_units_on_both_axes_and_the_footer_is_plain_text() {
     let footer = &html[html.find("<footer>").expect("footer")..];
     assert!(!footer.contains('`'), "raw Markdown in the footer");
 }
+
+/// The plain text of a report section.
+fn section_text(html: &str, id: &str) -> String {
+    let a = html
+        .find(&format!("<section id=\"{id}\">"))
+        .unwrap_or_else(|| panic!("no section {id}"));
+    let b = a + html[a..].find("</section>").expect("section end");
+    let mut out = String::new();
+    let mut in_tag = false;
+    for c in html[a..b].chars() {
+        match c {
+            '<' => in_tag = true,
+            '>' => in_tag = false,
+            c if !in_tag => out.push(c),
+            _ => {}
+        }
+    }
+    out.replace("&#39;", "'").replace("&gt;", ">")
+}
+
+#[test]
+fn the_narrative_says_where_the_data_came_from_and_what_it_means() {
+    let r = results();
+    let html = std::fs::read_to_string(r.dir.join("report.html")).expect("html");
+    let run = json(&r.dir, "run.json");
+    let data = section_text(&html, "data");
+    assert_eq!(
+        data.contains("synthetic"),
+        run["demo"] == Value::Bool(true),
+        "the demo, and only the demo, is flagged synthetic: {data}"
+    );
+    let build = json(&r.dir, "build.json");
+    let one = build["population"]["traces"].as_array().expect("traces").len() == 1;
+    let rep = section_text(&html, "representative");
+    assert_eq!(rep.contains("The population is one trace"), one, "{rep}");
+    // The range and the limiting component from sim_summary.json, by hand: each peak over its
+    // limit; on the Kathmandu run torque leads (142.7 of 200 N·m, 71 %).
+    let s = json(&r.dir, "sim_summary.json");
+    let veh = section_text(&html, "vehicle");
+    let range = format!("{:.1} km using the state of charge", num(&s, "range_soc_km"));
+    assert!(veh.contains(&range), "{veh}");
+    let a = json(&r.dir, "analysis.json");
+    let m = &a["motor"];
+    let mut shares = [
+        ("motor torque", num(&s, "max_torque_nm") / num(m, "peak_torque_nm")),
+        ("motor power", num(&s, "peak_motor_power_kw") / num(m, "peak_power_kw")),
+        ("motor speed", num(&s, "max_motor_speed_rpm") / num(m, "max_speed_rpm")),
+        (
+            "battery discharge current",
+            num(&s, "max_discharge_current_a") / num(&s, "pack_max_discharge_current_a"),
+        ),
+        (
+            "battery charge current",
+            num(&s, "max_regen_current_a") / num(&s, "pack_max_charge_current_a"),
+        ),
+    ];
+    shares.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let want = format!("The limiting component on this cycle is the {}", shares[0].0);
+    assert!(veh.contains(&want), "{veh}");
+    let gear = &a["recommendation"]["gear"];
+    assert!(veh.contains(&format!("Recommended gear: {gear}")), "{veh}");
+    // 120 km × Wh/km of the summary.
+    let usable = format!("{:.1} kWh usable", 120.0 * num(&s, "wh_per_km") / 1000.0);
+    assert!(veh.contains(&usable), "{veh}");
+}

@@ -6,6 +6,7 @@
 //! bytes.
 
 mod motor;
+mod narrative;
 mod sections;
 
 use std::path::Path;
@@ -98,7 +99,10 @@ fn rasterise(_charts: &[(String, Svg)]) -> anyhow::Result<Vec<Option<Vec<u8>>>> 
 pub fn compose(r: &RunResults, progress: &mut dyn FnMut(&str)) -> Composed {
     let mut charts = Charts { list: Vec::new() };
     let what = if r.info.demo {
-        format!("the bundled demo data ({})", r.info.inputs.join(", "))
+        format!(
+            "the bundled demo data ({}, a synthetic log: see below)",
+            r.info.inputs.join(", ")
+        )
     } else {
         r.info.inputs.join(", ")
     };
@@ -117,6 +121,9 @@ pub fn compose(r: &RunResults, progress: &mut dyn FnMut(&str)) -> Composed {
     let traces = named_traces(r);
     doc.sections
         .push(summary_section(r, &traces, &mut charts, progress));
+    doc.sections.push(narrative::vehicle(r));
+    doc.sections.push(narrative::data_source(r));
+    doc.sections.push(narrative::representativeness(r));
     doc.sections.push(sections::ingest(&r.ingest));
     progress("population");
     doc.sections
