@@ -301,9 +301,21 @@ fn the_report_inlines_every_chart_and_needs_no_network() {
     assert_eq!(html.matches("<svg ").count(), charts.len());
     // Nothing is fetched: the only URL is the SVG namespace name, which is never loaded.
     let without_ns = html.replace("xmlns=\"http://www.w3.org/2000/svg\"", "");
-    for bad in ["http://", "https://", "<link", "<script", "<img", "@import"] {
+    for bad in [
+        "http://",
+        "https://",
+        "<link",
+        "<script src",
+        "<img",
+        "@import",
+        "fetch(",
+        "XMLHttpRequest",
+    ] {
         assert!(!without_ns.contains(bad), "the report contains {bad}");
     }
+    // One script, inline, the project's own (crates/report/assets/interactive.js).
+    assert_eq!(html.matches("<script").count(), 1);
+    assert!(html.contains("<script>\n// drivecycle report: hover read-outs"));
     for id in [
         "summary",
         "cycle",
@@ -543,6 +555,84 @@ fn the_report_renders_its_charts_in_chromium() {
     }
 }
 
+/// The DOM of the report after its script ran, opened at `fragment`.
+fn dom_after_script(browser: &Path, profile: &Path, fragment: &str) -> String {
+    let url = format!(
+        "file://{}#{fragment}",
+        results().dir.join("report.html").display()
+    );
+    let o = Command::new(browser)
+        .args(chromium_args(profile))
+        .args(["--virtual-time-budget=5000", "--dump-dom", &url])
+        .output()
+        .expect("chromium runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+#[test]
+fn hovering_a_chart_in_chromium_reads_back_the_simulated_values() {
+    let Some(browser) = chromium() else {
+        eprintln!("skipped: no chromium on PATH (apt-get install chromium)");
+        return;
+    };
+    let r = results();
+    let tmp = tempfile::tempdir().expect("temp dir");
+    // A synthetic mouse move over the speed chart at t = 600 s (the script's #hover= link).
+    let dom = dom_after_script(&browser, &tmp.path().join("p1"), "hover=speed_follow@600");
+    let shown: Vec<&str> = dom
+        .split("<div class=\"dc-readout\">")
+        .skip(1)
+        .filter_map(|d| d.split("</div>").next())
+        .collect();
+    assert_eq!(shown.len(), 1, "one read-out shown: {shown:?}");
+    // "time 598.7 s · simulated vehicle: 8.382 km/h · cycle: 8.488 km/h"
+    let text = shown[0];
+    let value = |label: &str| -> f64 {
+        let at = text.find(label).unwrap_or_else(|| panic!("no {label} in {text}")) + label.len();
+        text[at..]
+            .split_whitespace()
+            .next()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no number after {label} in {text}"))
+    };
+    let t = value("time ");
+    assert!((t - 600.0).abs() < 3.0, "hovered at {t} s, not near 600 s");
+    // The values at that time in sim_steps.csv, interpolated as the line is drawn.
+    let (names, cols) = columns(&r.dir.join("sim_steps.csv"));
+    let time = col(&names, &cols, "time_s");
+    let at = |name: &str| {
+        let y = col(&names, &cols, name);
+        let k = time.iter().position(|x| *x > t).expect("inside the run");
+        y[k - 1] + (t - time[k - 1]) / (time[k] - time[k - 1]) * (y[k] - y[k - 1])
+    };
+    for (label, column) in [
+        ("simulated vehicle: ", "speed_kmh"),
+        ("cycle: ", "target_speed_kmh"),
+    ] {
+        let (got, want) = (value(label), at(column));
+        assert!(
+            (got - want).abs() < 0.01,
+            "{label}{got} km/h read back, {want} km/h in sim_steps.csv at {t} s"
+        );
+    }
+    // Every chart with several series gets a toggle for each.
+    assert!(dom.contains("<button type=\"button\" aria-pressed=\"true\">simulated vehicle</button>"));
+
+    // Zoom to 200–400 s: the lines are redrawn from their data over that range only.
+    let dom = dom_after_script(&browser, &tmp.path().join("p2"), "zoom=speed_follow@200-400");
+    let svg_at = dom.find("id=\"chart-speed_follow\"").expect("chart");
+    let svg = &dom[svg_at..svg_at + dom[svg_at..].find("</svg>").expect("end")];
+    assert!(svg.contains("data-zoom=\"200.0 400.0\""), "not zoomed");
+    let lines = lines_of(&format!("<svg {svg}"));
+    let sim = lines
+        .iter()
+        .find(|l| l.0 == "simulated vehicle")
+        .expect("line");
+    assert!(sim.2.iter().all(|p| p.0 > 198.0 && p.0 < 402.0), "points outside the zoom");
+    assert!(sim.2.len() > 150 && sim.2.len() < 260, "{} points in 200 s", sim.2.len());
+}
+
 #[test]
 fn report_names_a_damaged_result_file_and_writes_nothing() {
     let r = results();
@@ -590,7 +680,8 @@ fn lines_of(svg: &str) -> Vec<(String, Option<String>, Vec<(f64, f64)>)> {
     svg.split("<polyline")
         .skip(1)
         .filter_map(|e| {
-            let e = &e[..e.find("/>")?];
+            // Up to the tag's end: "/>" in a file, ">" in a browser's DOM.
+            let e = &e[..e.find('>')?];
             let series = attr(e, "data-series")?.to_string();
             let m: Vec<f64> = attr(e, "data-map")?
                 .split(' ')

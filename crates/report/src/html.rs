@@ -172,6 +172,9 @@ fn anchor(id: &str) -> String {
     }
 }
 
+/// Hover read-outs, series toggles and zoom (MIT OR Apache-2.0, written for this project).
+const INTERACTIVE_JS: &str = include_str!("../assets/interactive.js");
+
 const CSS: &str = r#"
 :root { --ink: #222; --muted: #666; --rule: #ddd; --bg: #fff; --tint: #f6f7f9;
         --good: #1b7f3b; --bad: #b2182b; }
@@ -206,6 +209,15 @@ figure svg text { font-family: "DrivecycleSans", "Noto Sans", sans-serif; }
 figcaption { color: var(--muted); font-size: .9rem; margin-top: .3rem; }
 footer { margin-top: 3rem; color: var(--muted); font-size: .85rem; border-top: 1px solid var(--rule);
          padding-top: .6rem; }
+.dc-toolbar { display: flex; flex-wrap: wrap; gap: .3rem; margin: 0 0 .3rem; font-size: .82rem; }
+.dc-toolbar button { font: inherit; border: 1px solid var(--rule); background: var(--tint);
+                     border-radius: 3px; padding: .05rem .5rem; cursor: pointer; }
+.dc-toolbar button[aria-pressed="false"] { opacity: .45; text-decoration: line-through; }
+.dc-hint { color: var(--muted); align-self: center; }
+.dc-readout { font-size: .85rem; font-variant-numeric: tabular-nums; background: var(--tint);
+              padding: .2rem .5rem; margin-top: .2rem; }
+figure svg { user-select: none; }
+@media print { .dc-toolbar, .dc-readout { display: none; } }
 @media print { figure, table { break-inside: avoid; } }
 "#;
 
@@ -257,6 +269,8 @@ impl Document {
         if !self.footer.is_empty() {
             let _ = writeln!(h, "<footer>{}</footer>", escape(&self.footer));
         }
+        // Last, so the page is drawn before it runs; inline, so nothing is fetched.
+        let _ = write!(h, "<script>\n{INTERACTIVE_JS}</script>\n");
         h.push_str("</body>\n</html>\n");
         h
     }
@@ -358,7 +372,9 @@ mod tests {
         assert!(html.contains("<p>x &lt; y</p>"));
         assert!(html.contains("<section id=\"sim-summary-\">"));
         assert!(html.contains("<h2>&lt;script&gt;</h2>"));
-        assert!(!html.contains("<script>"));
+        // The heading is text; the only script is the page's own.
+        assert_eq!(html.matches("<script").count(), 1);
+        assert!(html.contains("&lt;script&gt;"));
         assert!(html.contains("<td>&lt;i&gt;</td><td class=\"num bad\">1</td>"));
         assert!(html.contains("<caption>t&amp;t</caption>"));
     }
@@ -371,9 +387,12 @@ mod tests {
         }
         .to_html();
         // No external resource of any kind: the font comes as a data URI.
-        for bad in ["http://", "https://", "<link", "<script", "src=\""] {
+        for bad in ["http://", "https://", "<link", "<script src", "src=\"", "fetch(", "XMLHttpRequest"] {
             assert!(!html.contains(bad), "found {bad}");
         }
+        // One inline script, ours, with its licence.
+        assert_eq!(html.matches("<script>").count(), 1);
+        assert!(html.contains("MIT OR Apache-2.0"));
         assert!(
             html.contains("url(data:font/ttf;base64,AAEAAA"),
             "TrueType magic 00 01 00 00"

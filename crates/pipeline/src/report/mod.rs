@@ -305,6 +305,7 @@ impl Charts {
     ) -> Block {
         match svg {
             Ok(svg) => {
+                let svg = svg.with_id(&format!("chart-{stem}"));
                 self.list.push((stem.to_string(), svg.clone()));
                 Block::Figure {
                     svg,

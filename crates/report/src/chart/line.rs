@@ -435,8 +435,12 @@ fn draw_series(
                     chart,
                     first,
                     format!(
-                        "<g class=\"dc-dots\" data-series=\"{}\" fill=\"{}\" fill-opacity=\"0.55\">{}</g>",
+                        "<g class=\"dc-dots\" data-series=\"{}\" data-x=\"{}\" data-y=\"{}\" \
+                         data-map=\"{}\" fill=\"{}\" fill-opacity=\"0.55\">{}</g>",
                         attr_escape(s.label),
+                        attr_escape(ctx.x_label),
+                        attr_escape(ctx.y_label),
+                        map.attr(),
                         hex(color),
                         dots.concat()
                     ),

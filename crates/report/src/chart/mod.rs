@@ -49,6 +49,19 @@ impl Svg {
 }
 
 impl Svg {
+    /// The same chart with `id` on its root element (letters, digits, `-` and `_` kept, others
+    /// replaced), so a page and its script can find it.
+    pub fn with_id(mut self, id: &str) -> Svg {
+        let id: String = id
+            .chars()
+            .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '-' })
+            .collect();
+        if let Some(at) = self.text.find("<svg ") {
+            self.text.insert_str(at + 5, &format!("id=\"{id}\" "));
+        }
+        self
+    }
+
     /// The marker text that [`Svg::splice`] replaces with element `i`.
     pub(crate) fn marker(i: usize) -> String {
         format!("@@dc{i}@@")
