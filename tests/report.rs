@@ -922,3 +922,54 @@ fn the_narrative_says_where_the_data_came_from_and_what_it_means() {
     let usable = format!("{:.1} kWh usable", 120.0 * num(&s, "wh_per_km") / 1000.0);
     assert!(veh.contains(&usable), "{veh}");
 }
+
+#[test]
+fn every_compared_cycle_gets_the_studys_per_cycle_figures() {
+    // HWFET and WLTC class 2 always; a CSV named with --compare-cycle too.
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let dir = tmp.path().join("out");
+    let udds = root().join("cycles/udds.csv").display().to_string();
+    let kathmandu = root().join("cycles/kathmandu.csv").display().to_string();
+    let dir_s = dir.display().to_string();
+    crate::util::ok(&[
+        "run",
+        &udds,
+        "-o",
+        &dir_s,
+        "--candidates",
+        "200",
+        "--no-png",
+        "--compare-cycle",
+        &kathmandu,
+    ]);
+    let a = json(&dir, "analysis.json");
+    let names: Vec<&str> = a["cycles"]
+        .as_array()
+        .expect("cycles")
+        .iter()
+        .filter_map(|c| c["cycle"].as_str())
+        .collect();
+    assert_eq!(names.len(), 4, "{names:?}");
+    assert_eq!(&names[1..3], ["hwfet", "wltc2"]);
+    assert!(names[3].ends_with("kathmandu.csv"), "{names:?}");
+    for (k, stem) in [(1, "hwfet"), (2, "wltc2"), (3, "kathmandu")] {
+        for fig in ["torque_demand_gears", "motor_power", "soc_regen", "energy_regen"] {
+            let p = dir.join(format!("charts/cycle{k}_{stem}_{fig}.svg"));
+            assert!(p.is_file(), "{} missing", p.display());
+        }
+    }
+    // HWFET's net energy at 50 % is what `drivecycle sim` gives on its own.
+    let sim = crate::util::ok(&["sim", "hwfet", "--regen-share", "0.5", "--json"]);
+    let sim: Value = serde_json::from_str(&sim).expect("sim json");
+    let want = num(&sim["energy"], "battery_net_kwh");
+    let svg = std::fs::read_to_string(dir.join("charts/cycle1_hwfet_energy_regen.svg"))
+        .expect("svg");
+    let (_, _, pts) = lines_of(&svg)
+        .into_iter()
+        .find(|l| l.0 == "regen 50 %")
+        .expect("50 % line");
+    let end = pts.last().expect("points").1;
+    assert!((end - want).abs() < 2e-3, "chart ends at {end}, sim says {want}");
+    let html = std::fs::read_to_string(dir.join("report.html")).expect("html");
+    assert!(html.contains(&format!("<td class=\"num\">{want:.3}</td>")), "table has {want:.3}");
+}

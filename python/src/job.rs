@@ -49,6 +49,7 @@ pub fn run(inputs: &[PathBuf], out: &Path, vehicle: &Vehicle, o: &RunOptions) ->
         duration_s: o.duration_s,
         keep_non_driving: o.keep_non_driving,
         step_s: o.step_s,
+        ..drivecycle_pipeline::RunOptions::default()
     };
     if inputs.is_empty() {
         return Err(crate::fail(format!("no input files in {inputs:?}")));

@@ -54,6 +54,9 @@ pub struct RunOptions {
     pub keep_non_driving: bool,
     /// Resampling step of the traces, s.
     pub step_s: f64,
+    /// More cycles to set beside the built one, HWFET and WLTC class 2 (a bundled cycle's name
+    /// or a time–speed CSV): in the per-gear analysis, the sweeps and the per-cycle figures.
+    pub compare_cycles: Vec<String>,
 }
 
 impl Default for RunOptions {
@@ -64,6 +67,7 @@ impl Default for RunOptions {
             duration_s: None,
             keep_non_driving: false,
             step_s: 1.0,
+            compare_cycles: Vec::new(),
         }
     }
 }
@@ -126,6 +130,9 @@ impl Job {
         }
         for p in &inputs {
             std::fs::File::open(p).with_context(|| format!("reading {}", p.display()))?;
+        }
+        for c in &options.compare_cycles {
+            Cycle::load(c).with_context(|| format!("compare cycle {c}"))?;
         }
         let clean = CleanOptions {
             step_s: Some(options.step_s),
@@ -250,7 +257,18 @@ pub fn run(job: &Job, p: &mut dyn Progress, sink: &mut Sink<'_>) -> anyhow::Resu
     ));
 
     p.start("quasi-static analysis per gear");
-    let cycles = stages::with_reference_cycles(&built.cycle)?;
+    let mut cycles = stages::with_reference_cycles(&built.cycle)?;
+    for name in &job.options.compare_cycles {
+        let mut c = Cycle::load(name).with_context(|| format!("compare cycle {name}"))?;
+        // A file is named by its absolute path, so the report can read it again.
+        if drivecycle_cycle::bundled(name).is_none() {
+            c.name = std::fs::canonicalize(name)
+                .map_or_else(|_| name.clone(), |p| p.display().to_string());
+        }
+        if !cycles.iter().any(|x| x.name == c.name) {
+            cycles.push(c);
+        }
+    }
     let analysis = stages::analyze(&job.vehicle, &cycles);
     p.done(&format!(
         "analysis: {} cycles, recommended gear {}",

@@ -58,6 +58,10 @@ pub struct RunArgs {
     /// Write only SVG charts, no PNG copies.
     #[arg(long)]
     no_png: bool,
+    /// Another cycle to set beside the built one, HWFET and WLTC class 2 (a bundled cycle's
+    /// name or a time–speed CSV); repeatable.
+    #[arg(long = "compare-cycle", value_name = "NAME_OR_CSV")]
+    compare_cycles: Vec<String>,
 }
 
 impl RunArgs {
@@ -83,6 +87,7 @@ impl RunArgs {
             duration_s: self.duration,
             keep_non_driving: self.keep_non_driving,
             step_s: self.step,
+            compare_cycles: self.compare_cycles.clone(),
         })
     }
 }

@@ -5,6 +5,7 @@
 //! back from the folder it wrote, `report DIR` from the folder as it is, so both give the same
 //! bytes.
 
+mod cycles;
 mod motor;
 mod narrative;
 mod sections;
@@ -141,6 +142,8 @@ pub fn compose(r: &RunResults, progress: &mut dyn FnMut(&str)) -> Composed {
         &r.regen_series,
         &mut charts,
     ));
+    progress("every cycle compared");
+    doc.sections.push(cycles::section(r, &mut charts, progress));
     progress("sweeps");
     doc.sections
         .push(sections::sweeps(&r.sweeps, &r.analysis.motor, &mut charts));
