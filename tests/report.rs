@@ -589,7 +589,10 @@ fn hovering_a_chart_in_chromium_reads_back_the_simulated_values() {
     // "time 598.7 s · simulated vehicle: 8.382 km/h · cycle: 8.488 km/h"
     let text = shown[0];
     let value = |label: &str| -> f64 {
-        let at = text.find(label).unwrap_or_else(|| panic!("no {label} in {text}")) + label.len();
+        let at = text
+            .find(label)
+            .unwrap_or_else(|| panic!("no {label} in {text}"))
+            + label.len();
         text[at..]
             .split_whitespace()
             .next()
@@ -617,10 +620,16 @@ fn hovering_a_chart_in_chromium_reads_back_the_simulated_values() {
         );
     }
     // Every chart with several series gets a toggle for each.
-    assert!(dom.contains("<button type=\"button\" aria-pressed=\"true\">simulated vehicle</button>"));
+    assert!(
+        dom.contains("<button type=\"button\" aria-pressed=\"true\">simulated vehicle</button>")
+    );
 
     // Zoom to 200–400 s: the lines are redrawn from their data over that range only.
-    let dom = dom_after_script(&browser, &tmp.path().join("p2"), "zoom=speed_follow@200-400");
+    let dom = dom_after_script(
+        &browser,
+        &tmp.path().join("p2"),
+        "zoom=speed_follow@200-400",
+    );
     let svg_at = dom.find("id=\"chart-speed_follow\"").expect("chart");
     let svg = &dom[svg_at..svg_at + dom[svg_at..].find("</svg>").expect("end")];
     assert!(svg.contains("data-zoom=\"200.0 400.0\""), "not zoomed");
@@ -629,8 +638,15 @@ fn hovering_a_chart_in_chromium_reads_back_the_simulated_values() {
         .iter()
         .find(|l| l.0 == "simulated vehicle")
         .expect("line");
-    assert!(sim.2.iter().all(|p| p.0 > 198.0 && p.0 < 402.0), "points outside the zoom");
-    assert!(sim.2.len() > 150 && sim.2.len() < 260, "{} points in 200 s", sim.2.len());
+    assert!(
+        sim.2.iter().all(|p| p.0 > 198.0 && p.0 < 402.0),
+        "points outside the zoom"
+    );
+    assert!(
+        sim.2.len() > 150 && sim.2.len() < 260,
+        "{} points in 200 s",
+        sim.2.len()
+    );
 }
 
 #[test]
@@ -674,9 +690,12 @@ fn attr<'a>(element: &'a str, name: &str) -> Option<&'a str> {
     element[at..].split('"').next()
 }
 
+/// A drawn line: series name, panel, points (x, y) in data units.
+type DrawnLine = (String, Option<String>, Vec<(f64, f64)>);
+
 /// Every hand-drawn line of a chart: its series name, panel, and points in data units (read
 /// back through its `data-map`).
-fn lines_of(svg: &str) -> Vec<(String, Option<String>, Vec<(f64, f64)>)> {
+fn lines_of(svg: &str) -> Vec<DrawnLine> {
     svg.split("<polyline")
         .skip(1)
         .filter_map(|e| {
@@ -687,13 +706,17 @@ fn lines_of(svg: &str) -> Vec<(String, Option<String>, Vec<(f64, f64)>)> {
                 .split(' ')
                 .map(|v| v.parse().expect("map number"))
                 .collect();
-            let inv = |p: f64, lo: f64, hi: f64, p0: f64, p1: f64| lo + (p - p0) / (p1 - p0) * (hi - lo);
+            let inv =
+                |p: f64, lo: f64, hi: f64, p0: f64, p1: f64| lo + (p - p0) / (p1 - p0) * (hi - lo);
             let pts = attr(e, "points")?
                 .split(' ')
                 .filter_map(|xy| {
                     let (a, b) = xy.split_once(',')?;
                     let (a, b): (f64, f64) = (a.parse().ok()?, b.parse().ok()?);
-                    Some((inv(a, m[0], m[1], m[2], m[3]), inv(b, m[4], m[5], m[6], m[7])))
+                    Some((
+                        inv(a, m[0], m[1], m[2], m[3]),
+                        inv(b, m[4], m[5], m[6], m[7]),
+                    ))
                 })
                 .collect();
             Some((series, attr(e, "data-panel").map(String::from), pts))
@@ -742,12 +765,20 @@ fn the_regeneration_chart_and_csv_agree_with_the_regeneration_table() {
 #[test]
 fn the_cycle_line_is_drawn_dashed_over_the_simulated_speed() {
     let svg = chart("speed_follow");
-    let sim = svg.find("data-series=\"simulated vehicle\"").expect("simulated line");
+    let sim = svg
+        .find("data-series=\"simulated vehicle\"")
+        .expect("simulated line");
     let cycle = svg.find("data-series=\"cycle\"").expect("cycle line");
-    assert!(cycle > sim, "the cycle is drawn first, under the simulated speed");
+    assert!(
+        cycle > sim,
+        "the cycle is drawn first, under the simulated speed"
+    );
     let e = &svg[cycle..];
     let e = &e[..e.find("/>").expect("end")];
-    assert!(e.contains("stroke-dasharray"), "the cycle line is not dashed");
+    assert!(
+        e.contains("stroke-dasharray"),
+        "the cycle line is not dashed"
+    );
 }
 
 #[test]
@@ -800,7 +831,10 @@ fn operating_point_charts_carry_the_motor_envelope_and_efficiency_contours() {
             .collect();
         assert!(!env.is_empty(), "{name}: no envelope");
         let top = env.iter().map(|p| p.1).fold(f64::MIN, f64::max);
-        assert!((top - peak).abs() < 1e-3 * peak, "{name}: envelope top {top}, motor {peak}");
+        assert!(
+            (top - peak).abs() < 1e-3 * peak,
+            "{name}: envelope top {top}, motor {peak}"
+        );
         let v_max = env.iter().map(|p| p.0).fold(f64::MIN, f64::max);
         assert!(
             (v_max - num(g, "speed_at_max_rpm_kmh")).abs() < 0.1,
@@ -824,8 +858,12 @@ fn reference_labels_keep_off_the_data() {
     // The label's box: about 80 px wide, 14 px tall, above its anchor point.
     let (x0, x1) = if right { (x - 80.0, x) } else { (x, x + 80.0) };
     for c in svg.split("<circle").skip(1) {
-        let cx: f64 = attr(c, "cx").and_then(|v| v.parse().ok()).unwrap_or(f64::NAN);
-        let cy: f64 = attr(c, "cy").and_then(|v| v.parse().ok()).unwrap_or(f64::NAN);
+        let cx: f64 = attr(c, "cx")
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(f64::NAN);
+        let cy: f64 = attr(c, "cy")
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(f64::NAN);
         assert!(
             !(cx > x0 - 4.0 && cx < x1 + 4.0 && cy > y - 20.0 && cy < y + 8.0),
             "a data point at ({cx}, {cy}) is under the label at ({x}, {y})"
@@ -842,7 +880,11 @@ fn every_line_chart_names_units_on_both_axes_and_the_footer_is_plain_text() {
             continue;
         }
         let svg = std::fs::read_to_string(&p).expect("svg");
-        for e in svg.split("<polyline").skip(1).filter(|e| e.contains("data-x=")) {
+        for e in svg
+            .split("<polyline")
+            .skip(1)
+            .filter(|e| e.contains("data-x="))
+        {
             for axis in ["data-x", "data-y"] {
                 let label = attr(e, axis).unwrap_or("");
                 assert!(
@@ -889,21 +931,37 @@ fn the_narrative_says_where_the_data_came_from_and_what_it_means() {
         "the demo, and only the demo, is flagged synthetic: {data}"
     );
     let build = json(&r.dir, "build.json");
-    let one = build["population"]["traces"].as_array().expect("traces").len() == 1;
+    let one = build["population"]["traces"]
+        .as_array()
+        .expect("traces")
+        .len()
+        == 1;
     let rep = section_text(&html, "representative");
     assert_eq!(rep.contains("The population is one trace"), one, "{rep}");
     // The range and the limiting component from sim_summary.json, by hand: each peak over its
     // limit; on the Kathmandu run torque leads (142.7 of 200 N·m, 71 %).
     let s = json(&r.dir, "sim_summary.json");
     let veh = section_text(&html, "vehicle");
-    let range = format!("{:.1} km using the state of charge", num(&s, "range_soc_km"));
+    let range = format!(
+        "{:.1} km using the state of charge",
+        num(&s, "range_soc_km")
+    );
     assert!(veh.contains(&range), "{veh}");
     let a = json(&r.dir, "analysis.json");
     let m = &a["motor"];
     let mut shares = [
-        ("motor torque", num(&s, "max_torque_nm") / num(m, "peak_torque_nm")),
-        ("motor power", num(&s, "peak_motor_power_kw") / num(m, "peak_power_kw")),
-        ("motor speed", num(&s, "max_motor_speed_rpm") / num(m, "max_speed_rpm")),
+        (
+            "motor torque",
+            num(&s, "max_torque_nm") / num(m, "peak_torque_nm"),
+        ),
+        (
+            "motor power",
+            num(&s, "peak_motor_power_kw") / num(m, "peak_power_kw"),
+        ),
+        (
+            "motor speed",
+            num(&s, "max_motor_speed_rpm") / num(m, "max_speed_rpm"),
+        ),
         (
             "battery discharge current",
             num(&s, "max_discharge_current_a") / num(&s, "pack_max_discharge_current_a"),
@@ -914,7 +972,10 @@ fn the_narrative_says_where_the_data_came_from_and_what_it_means() {
         ),
     ];
     shares.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let want = format!("The limiting component on this cycle is the {}", shares[0].0);
+    let want = format!(
+        "The limiting component on this cycle is the {}",
+        shares[0].0
+    );
     assert!(veh.contains(&want), "{veh}");
     let gear = &a["recommendation"]["gear"];
     assert!(veh.contains(&format!("Recommended gear: {gear}")), "{veh}");
@@ -953,7 +1014,12 @@ fn every_compared_cycle_gets_the_studys_per_cycle_figures() {
     assert_eq!(&names[1..3], ["hwfet", "wltc2"]);
     assert!(names[3].ends_with("kathmandu.csv"), "{names:?}");
     for (k, stem) in [(1, "hwfet"), (2, "wltc2"), (3, "kathmandu")] {
-        for fig in ["torque_demand_gears", "motor_power", "soc_regen", "energy_regen"] {
+        for fig in [
+            "torque_demand_gears",
+            "motor_power",
+            "soc_regen",
+            "energy_regen",
+        ] {
             let p = dir.join(format!("charts/cycle{k}_{stem}_{fig}.svg"));
             assert!(p.is_file(), "{} missing", p.display());
         }
@@ -962,14 +1028,20 @@ fn every_compared_cycle_gets_the_studys_per_cycle_figures() {
     let sim = crate::util::ok(&["sim", "hwfet", "--regen-share", "0.5", "--json"]);
     let sim: Value = serde_json::from_str(&sim).expect("sim json");
     let want = num(&sim["energy"], "battery_net_kwh");
-    let svg = std::fs::read_to_string(dir.join("charts/cycle1_hwfet_energy_regen.svg"))
-        .expect("svg");
+    let svg =
+        std::fs::read_to_string(dir.join("charts/cycle1_hwfet_energy_regen.svg")).expect("svg");
     let (_, _, pts) = lines_of(&svg)
         .into_iter()
         .find(|l| l.0 == "regen 50 %")
         .expect("50 % line");
     let end = pts.last().expect("points").1;
-    assert!((end - want).abs() < 2e-3, "chart ends at {end}, sim says {want}");
+    assert!(
+        (end - want).abs() < 2e-3,
+        "chart ends at {end}, sim says {want}"
+    );
     let html = std::fs::read_to_string(dir.join("report.html")).expect("html");
-    assert!(html.contains(&format!("<td class=\"num\">{want:.3}</td>")), "table has {want:.3}");
+    assert!(
+        html.contains(&format!("<td class=\"num\">{want:.3}</td>")),
+        "table has {want:.3}"
+    );
 }

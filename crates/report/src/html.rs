@@ -387,7 +387,15 @@ mod tests {
         }
         .to_html();
         // No external resource of any kind: the font comes as a data URI.
-        for bad in ["http://", "https://", "<link", "<script src", "src=\"", "fetch(", "XMLHttpRequest"] {
+        for bad in [
+            "http://",
+            "https://",
+            "<link",
+            "<script src",
+            "src=\"",
+            "fetch(",
+            "XMLHttpRequest",
+        ] {
             assert!(!html.contains(bad), "found {bad}");
         }
         // One inline script, ours, with its licence.

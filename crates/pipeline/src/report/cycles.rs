@@ -15,7 +15,11 @@ use super::{f, opt, Charts};
 use crate::results::RunResults;
 use crate::stages::REGEN_SHARES;
 
-pub(super) fn section(r: &RunResults, charts: &mut Charts, progress: &mut dyn FnMut(&str)) -> Section {
+pub(super) fn section(
+    r: &RunResults,
+    charts: &mut Charts,
+    progress: &mut dyn FnMut(&str),
+) -> Section {
     let mut blocks = vec![Block::Paragraph(
         "The study draws its torque, power, state-of-charge, loss and energy figures for each \
          cycle it compares; here they are for each cycle set beside the built one (the built \
@@ -54,7 +58,13 @@ fn short(name: &str) -> String {
 fn stem(k: usize, name: &str) -> String {
     let s: String = short(name)
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
         .collect();
     format!("cycle{k}_{s}")
 }
@@ -108,7 +118,9 @@ fn figures(v: &Vehicle, c: &Cycle, k: usize, charts: &mut Charts) -> Vec<Block> 
         })
         .collect();
     if runs.len() != REGEN_SHARES.len() {
-        blocks.push(Block::Note(format!("{name}: the forward model did not run on it")));
+        blocks.push(Block::Note(format!(
+            "{name}: the forward model did not run on it"
+        )));
         return blocks;
     }
     // Figures 24–26 and 40–42: power and loss at the vehicle's own regeneration share.
@@ -132,27 +144,33 @@ fn figures(v: &Vehicle, c: &Cycle, k: usize, charts: &mut Charts) -> Vec<Block> 
         );
         let s = &main.summary;
         let title = format!("Motor power and loss on {name}, gear {}", s.gear);
-        blocks.push(charts.add_or_note(
-            &format!("{st}_motor_power"),
-            &format!(
-                "{name}: motor shaft power, battery power and motor loss in gear {} at {} % \
+        blocks.push(
+            charts.add_or_note(
+                &format!("{st}_motor_power"),
+                &format!(
+                    "{name}: motor shaft power, battery power and motor loss in gear {} at {} % \
                  regeneration; peak {} kW, loss {}–{} kW, {} Wh/km (the study's Figures 24–26 \
                  and 40–42)",
-                s.gear,
-                f(own * 100.0, 0),
-                f(s.peak_motor_power_kw, 1),
-                f(s.min_motor_loss_kw, 2),
-                f(s.max_motor_loss_kw, 2),
-                f(s.wh_per_km, 1)
+                    s.gear,
+                    f(own * 100.0, 0),
+                    f(s.peak_motor_power_kw, 1),
+                    f(s.min_motor_loss_kw, 2),
+                    f(s.max_motor_loss_kw, 2),
+                    f(s.wh_per_km, 1)
+                ),
+                line_chart(
+                    &LineChart::new(&title, "time (s)", "power (kW)")
+                        .series(Series::new("battery power", &ts, &pb).color(4))
+                        .series(
+                            Series::new("motor shaft power", &ts, &pm)
+                                .style(Style::Area)
+                                .color(0),
+                        )
+                        .series(Series::new("motor loss", &ts, &loss).color(2))
+                        .ref_line("motor peak power", v.motor.peak_power_kw),
+                ),
             ),
-            line_chart(
-                &LineChart::new(&title, "time (s)", "power (kW)")
-                    .series(Series::new("battery power", &ts, &pb).color(4))
-                    .series(Series::new("motor shaft power", &ts, &pm).style(Style::Area).color(0))
-                    .series(Series::new("motor loss", &ts, &loss).color(2))
-                    .ref_line("motor peak power", v.motor.peak_power_kw),
-            ),
-        ));
+        );
     }
     // Figures 36–38 and 43: state of charge and net energy at each share.
     let labels: Vec<String> = runs

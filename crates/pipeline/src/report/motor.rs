@@ -55,14 +55,13 @@ pub(super) fn envelope(v: &Vehicle, gear: u8) -> Option<Envelope> {
     Some(e)
 }
 
+/// Vehicle speed (km/h), torque (N·m) or power (kW), and efficiency `z[y][speed]`.
+pub(super) type Grid = (Vec<f64>, Vec<f64>, Vec<Vec<f64>>);
+
 /// The motor's efficiency (shaft power over electrical power while driving, from its loss model
 /// or its efficiency map) on a grid of vehicle speed × torque (or × power with `power`), NaN
 /// outside the envelope: `(speed_kmh, y, z[y][speed])`.
-pub(super) fn efficiency_grid(
-    v: &Vehicle,
-    gear: u8,
-    power: bool,
-) -> Option<(Vec<f64>, Vec<f64>, Vec<Vec<f64>>)> {
+pub(super) fn efficiency_grid(v: &Vehicle, gear: u8, power: bool) -> Option<Grid> {
     let (m, d) = drive(v, gear)?;
     let (nx, ny) = (80, 50);
     let w: Vec<f64> = (0..nx)
@@ -73,7 +72,9 @@ pub(super) fn efficiency_grid(
     } else {
         m.peak_torque_nm
     };
-    let ys: Vec<f64> = (0..ny).map(|j| y_top * j as f64 / (ny - 1) as f64).collect();
+    let ys: Vec<f64> = (0..ny)
+        .map(|j| y_top * j as f64 / (ny - 1) as f64)
+        .collect();
     let z = ys
         .iter()
         .map(|&y| {
@@ -130,9 +131,8 @@ mod tests {
         // Base speed by hand: ω_b = P/T; vehicle speed ω_b · r / G.
         let ratio = v.overall_ratio(gear).expect("ratio");
         let base_kmh = p_max * 1000.0 / t_max * v.wheel.radius_m / ratio * 3.6;
-        let top_kmh = v.motor.max_speed_rpm * std::f64::consts::PI / 30.0 * v.wheel.radius_m
-            / ratio
-            * 3.6;
+        let top_kmh =
+            v.motor.max_speed_rpm * std::f64::consts::PI / 30.0 * v.wheel.radius_m / ratio * 3.6;
         for ((s, t), p) in e.speed_kmh.iter().zip(&e.torque_nm).zip(&e.power_kw) {
             if !(s.is_finite() && *t > 0.0) {
                 continue;

@@ -77,16 +77,14 @@ pub(super) fn representativeness(r: &RunResults) -> Section {
         .groups
         .iter()
         .filter(|g| {
-            g.microtrips > 0
-                && !b
-                    .microtrips
-                    .iter()
-                    .any(|m| m.group == g.group && m.chosen)
+            g.microtrips > 0 && !b.microtrips.iter().any(|m| m.group == g.group && m.chosen)
         })
         .map(|g| format!("{}–{} km/h", f(g.lo_kmh, 0), f(g.hi_kmh, 0)))
         .collect();
     blocks.push(if missing.is_empty() {
-        Block::Paragraph("Every speed group of the population has a micro-trip in the cycle.".into())
+        Block::Paragraph(
+            "Every speed group of the population has a micro-trip in the cycle.".into(),
+        )
     } else {
         Block::Note(format!(
             "Speed groups with no micro-trip in the cycle: {}; the cycle does not show that \

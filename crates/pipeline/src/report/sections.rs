@@ -5,8 +5,8 @@ use std::path::Path;
 
 use drivecycle_report::html::{Block, Cell, Column, Mark, Section, Table};
 use drivecycle_report::{
-    bar_chart, contour, line_chart, speed_trace, BarChart, BarSeries, LineChart,
-    Series, Span, SpeedTrace, Style,
+    bar_chart, contour, line_chart, speed_trace, BarChart, BarSeries, LineChart, Series, Span,
+    SpeedTrace, Style,
 };
 use drivecycle_sim::SweepRow;
 use drivecycle_trace::Trace;
@@ -662,7 +662,14 @@ pub(super) fn simulation(r: &RunResults, charts: &mut Charts) -> Section {
         ),
     );
     for (stem, power) in [("torque_speed", false), ("power_speed", true)] {
-        blocks.push(operating_points(r, stem, power, &v, if power { &pm } else { &tq }, charts));
+        blocks.push(operating_points(
+            r,
+            stem,
+            power,
+            &v,
+            if power { &pm } else { &tq },
+            charts,
+        ));
     }
     Section {
         id: "simulation".into(),
@@ -691,8 +698,13 @@ fn operating_points(
     let env = motor::envelope(&r.vehicle, gear);
     let env_label = format!("motor envelope, gear {gear}");
     let grid = motor::efficiency_grid(&r.vehicle, gear, power);
-    let levels = grid.as_ref().map(|g| motor::levels(&g.2)).unwrap_or_default();
-    let lines: Vec<(String, (Vec<f64>, Vec<f64>))> = match &grid {
+    let levels = grid
+        .as_ref()
+        .map(|g| motor::levels(&g.2))
+        .unwrap_or_default();
+    // Each efficiency level's label and contour (x, y with NaN breaks).
+    type Contour = (String, (Vec<f64>, Vec<f64>));
+    let lines: Vec<Contour> = match &grid {
         Some((gx, gy, z)) => levels
             .iter()
             .map(|l| {
@@ -704,8 +716,11 @@ fn operating_points(
             .collect(),
         None => Vec::new(),
     };
-    let mut chart = LineChart::new(&title, "vehicle speed (km/h)", y_label)
-        .series(Series::new("steps", speed_kmh, y).style(Style::Points).color(if power { 1 } else { 0 }));
+    let mut chart = LineChart::new(&title, "vehicle speed (km/h)", y_label).series(
+        Series::new("steps", speed_kmh, y)
+            .style(Style::Points)
+            .color(if power { 1 } else { 0 }),
+    );
     for (i, (label, (x, yy))) in lines.iter().enumerate() {
         chart = chart.series(Series::new(label, x, yy).style(Style::Dashed).color(6 + i));
     }

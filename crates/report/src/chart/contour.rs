@@ -49,7 +49,10 @@ mod tests {
     fn a_plane_gives_a_straight_contour_where_it_crosses_the_level() {
         // z = x + y on a 3 × 3 grid over 0..2: the level 2 runs along x + y = 2.
         let g = [0.0, 1.0, 2.0];
-        let z: Vec<Vec<f64>> = g.iter().map(|y| g.iter().map(|x| x + y).collect()).collect();
+        let z: Vec<Vec<f64>> = g
+            .iter()
+            .map(|y| g.iter().map(|x| x + y).collect())
+            .collect();
         let (xs, ys) = contour(&g, &g, &z, 2.0);
         let pts: Vec<(f64, f64)> = xs
             .iter()

@@ -3,10 +3,10 @@
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::{DrawResult as Drawn,
+use super::{
     check_lengths, finite_range, padded, palette, polyline_runs, render, text_style, tick, Area,
-    Key, LegendEntry, Svg, DEFAULT_SIZE, GRID_BOLD, GRID_LIGHT, INK, LABEL_PX, LIMIT, MUTED,
-    TICK_PX,
+    DrawResult as Drawn, Key, LegendEntry, Svg, DEFAULT_SIZE, GRID_BOLD, GRID_LIGHT, INK, LABEL_PX,
+    LIMIT, MUTED, TICK_PX,
 };
 use crate::ReportError;
 
@@ -221,7 +221,9 @@ pub fn line_chart(c: &LineChart<'_>) -> Result<Svg, ReportError> {
         legend.clear();
     }
     if c.panels {
-        legend.retain(|e| matches!(e.key, Key::Dashed) && c.ref_lines.iter().any(|r| r.label == e.label));
+        legend.retain(|e| {
+            matches!(e.key, Key::Dashed) && c.ref_lines.iter().any(|r| r.label == e.label)
+        });
     }
 
     let mut lines = Lines::default();
@@ -269,18 +271,24 @@ pub fn line_chart(c: &LineChart<'_>) -> Result<Svg, ReportError> {
         // reference line's label can keep clear of it.
         let mut points: Vec<(f64, f64)> = Vec::new();
         for s in &c.series {
-            let pts: Vec<(f64, f64)> = s
-                .x
-                .iter()
-                .zip(s.y)
-                .filter(|p| p.0.is_finite() && p.1.is_finite())
-                .map(|p| map.px(*p.0, *p.1))
-                .collect();
-            let steps = if pts.len() > 2000 || s.style == Style::Points { 1 } else { 16 };
+            let pts: Vec<(f64, f64)> =
+                s.x.iter()
+                    .zip(s.y)
+                    .filter(|p| p.0.is_finite() && p.1.is_finite())
+                    .map(|p| map.px(*p.0, *p.1))
+                    .collect();
+            let steps = if pts.len() > 2000 || s.style == Style::Points {
+                1
+            } else {
+                16
+            };
             for w in pts.windows(2) {
                 for k in 0..steps {
                     let f = k as f64 / steps as f64;
-                    points.push((w[0].0 + f * (w[1].0 - w[0].0), w[0].1 + f * (w[1].1 - w[0].1)));
+                    points.push((
+                        w[0].0 + f * (w[1].0 - w[0].0),
+                        w[0].1 + f * (w[1].1 - w[0].1),
+                    ));
                 }
             }
             points.extend(pts.last());
@@ -309,7 +317,12 @@ pub(crate) struct Lines {
 
 impl Lines {
     /// Places a marker for the next line in the SVG's drawing order and keeps the line.
-    pub(crate) fn push(&mut self, chart: &mut Frame<'_, '_>, at: (f64, f64), element: String) -> Drawn {
+    pub(crate) fn push(
+        &mut self,
+        chart: &mut Frame<'_, '_>,
+        at: (f64, f64),
+        element: String,
+    ) -> Drawn {
         let marker = Svg::marker(self.svg.len());
         chart
             .plotting_area()
@@ -481,15 +494,33 @@ fn draw_ref_lines(
         let (xr, _) = map.px(x_range.1, r.y);
         // Candidate boxes (left, top, right, bottom) in pixels, the preferred first.
         let boxes = [
-            (HPos::Right, VPos::Bottom, (xr - 6.0 - w, y - 4.0 - h, xr - 6.0, y - 4.0)),
-            (HPos::Right, VPos::Top, (xr - 6.0 - w, y + 4.0, xr - 6.0, y + 4.0 + h)),
-            (HPos::Left, VPos::Bottom, (xl + 6.0, y - 4.0 - h, xl + 6.0 + w, y - 4.0)),
-            (HPos::Left, VPos::Top, (xl + 6.0, y + 4.0, xl + 6.0 + w, y + 4.0 + h)),
+            (
+                HPos::Right,
+                VPos::Bottom,
+                (xr - 6.0 - w, y - 4.0 - h, xr - 6.0, y - 4.0),
+            ),
+            (
+                HPos::Right,
+                VPos::Top,
+                (xr - 6.0 - w, y + 4.0, xr - 6.0, y + 4.0 + h),
+            ),
+            (
+                HPos::Left,
+                VPos::Bottom,
+                (xl + 6.0, y - 4.0 - h, xl + 6.0 + w, y - 4.0),
+            ),
+            (
+                HPos::Left,
+                VPos::Top,
+                (xl + 6.0, y + 4.0, xl + 6.0 + w, y + 4.0 + h),
+            ),
         ];
         let covered = |b: &(f64, f64, f64, f64)| {
             points
                 .iter()
-                .filter(|p| p.0 >= b.0 - 6.0 && p.0 <= b.2 + 6.0 && p.1 >= b.1 - 6.0 && p.1 <= b.3 + 6.0)
+                .filter(|p| {
+                    p.0 >= b.0 - 6.0 && p.0 <= b.2 + 6.0 && p.1 >= b.1 - 6.0 && p.1 <= b.3 + 6.0
+                })
                 .count()
         };
         let best = boxes
@@ -508,7 +539,11 @@ fn draw_ref_lines(
         };
         chart.plotting_area().draw(
             &(EmptyElement::at((at_x, r.y))
-                + Text::new(r.label.to_string(), (dx, dy), style.pos(Pos::new(hpos, vpos)))),
+                + Text::new(
+                    r.label.to_string(),
+                    (dx, dy),
+                    style.pos(Pos::new(hpos, vpos)),
+                )),
         )?;
     }
     Ok(())

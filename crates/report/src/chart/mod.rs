@@ -54,7 +54,13 @@ impl Svg {
     pub fn with_id(mut self, id: &str) -> Svg {
         let id: String = id
             .chars()
-            .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '-' })
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                    c
+                } else {
+                    '-'
+                }
+            })
             .collect();
         if let Some(at) = self.text.find("<svg ") {
             self.text.insert_str(at + 5, &format!("id=\"{id}\" "));
