@@ -513,13 +513,14 @@ fn the_report_renders_its_charts_in_chromium() {
         "charts have their lines"
     );
 
-    // A screenshot of the top of the page: the summary, the route or first charts in colour.
+    // A screenshot of the top of the page: the summary and its narrative, the route, the first
+    // charts in colour.
     let shot = tmp.path().join("report.png");
     let o = Command::new(&browser)
         .args(chromium_args(&tmp.path().join("profile-shot")))
         .args([
             format!("--screenshot={}", shot.display()),
-            "--window-size=1280,4000".into(),
+            "--window-size=1280,9000".into(),
             url.clone(),
         ])
         .output()
@@ -531,7 +532,7 @@ fn the_report_renders_its_charts_in_chromium() {
     let mut reader = dec.read_info().expect("PNG header");
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).expect("PNG data");
-    assert_eq!((info.width, info.height), (1280, 4000));
+    assert_eq!((info.width, info.height), (1280, 9000));
     let px = info.color_type.samples();
     let mut colours = std::collections::HashSet::new();
     // Pixels in the charts' first two series colours (Tableau blue #4e79a7, orange #f28e2b):

@@ -64,8 +64,9 @@ pub struct Step {
     /// Energy recovered by regenerative braking so far, kWh.
     pub energy_regen_kwh: f64,
     /// Energy into the battery terminals so far (charging by regeneration), kWh; the net energy
-    /// so far is `energy_out_kwh - energy_in_kwh`.
-    #[serde(default)]
+    /// so far is `energy_out_kwh - energy_in_kwh`. Kept in memory only (not serialised), so
+    /// the step tables' columns stay as they are.
+    #[serde(skip)]
     pub energy_in_kwh: f64,
     /// Open-circuit voltage over the step (read at its start), V.
     pub open_circuit_voltage_v: f64,
