@@ -237,6 +237,7 @@
     var m = /^#(hover|zoom)=([\w-]+)@(-?[\d.]+)(?:-(-?[\d.]+))?$/.exec(location.hash);
     var c = m && byStem(m[2]);
     if (!c) return;
+    c.svg.parentNode.scrollIntoView();
     if (m[1] === "zoom" && m[4]) { c.zoom([+m[3], +m[4]]); return; }
     var l = c.lines[0];
     var px = l.m[2] + (+m[3] - l.m[0]) / (l.m[1] - l.m[0]) * (l.m[3] - l.m[2]);

@@ -213,3 +213,71 @@ fn png_is_the_svg_at_scale_with_the_series_colour_in_it() {
     assert!(dark_top > 20, "title glyphs: {dark_top} dark pixels");
     assert!(matches!(svg.to_png(0.0), Err(ReportError::Png { .. })));
 }
+
+#[test]
+fn panels_give_each_series_its_own_plot_on_shared_axes() {
+    let x: Vec<f64> = (0..100).map(f64::from).collect();
+    let a: Vec<f64> = x.iter().map(|v| v * 0.5).collect();
+    let b: Vec<f64> = x.iter().map(|v| v * 2.0).collect();
+    let svg = drivecycle_report::line_chart(
+        &LineChart::new("Per gear", "time (s)", "torque (N·m)")
+            .panels()
+            .size(960, 500)
+            .series(Series::new("gear 1", &x, &a))
+            .series(Series::new("gear 2", &x, &b))
+            .ref_line("limit", 150.0),
+    )
+    .expect("drawn");
+    let s = svg.as_str();
+    assert!(s.contains("data-panel=\"0\"") && s.contains("data-panel=\"1\""));
+    assert!(!s.contains("data-panel=\"2\""));
+    // Shared axes: both panels map the same y range (0 … 150 N·m with air) to pixels.
+    let maps: Vec<Vec<f64>> = s
+        .split("data-map=\"")
+        .skip(1)
+        .map(|m| {
+            m.split('"')
+                .next()
+                .unwrap_or("")
+                .split(' ')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    assert_eq!(maps.len(), 2);
+    assert_eq!((maps[0][4], maps[0][5]), (maps[1][4], maps[1][5]));
+    assert!(
+        maps[0][6] < maps[1][6],
+        "the second panel sits under the first"
+    );
+}
+
+#[test]
+fn lines_keep_sub_pixel_positions() {
+    // 0 → 1 over 1000 samples on a 300 px tall plot: whole pixels would give ~300 steps.
+    let x: Vec<f64> = (0..1000).map(f64::from).collect();
+    let y: Vec<f64> = x.iter().map(|v| v / 1000.0).collect();
+    let svg = drivecycle_report::line_chart(
+        &LineChart::new("Ramp", "time (s)", "share (–)").series(Series::new("ramp", &x, &y)),
+    )
+    .expect("drawn");
+    let line = svg
+        .as_str()
+        .split("class=\"dc-line\"")
+        .nth(1)
+        .expect("a line");
+    let pts = line
+        .split("points=\"")
+        .nth(1)
+        .expect("points")
+        .split('"')
+        .next()
+        .unwrap_or("");
+    let ys: Vec<f64> = pts
+        .split(' ')
+        .filter_map(|p| p.split(',').nth(1)?.parse().ok())
+        .collect();
+    assert!(ys.len() > 900);
+    // Strictly falling in pixels (SVG y grows downwards), never held for a step.
+    assert!(ys.windows(2).all(|w| w[1] < w[0]), "a staircase");
+}
