@@ -208,26 +208,31 @@ fn the_report_has_every_section_from_the_typed_results() {
         ids,
         [
             "summary",
+            "vehicle",
+            "data",
+            "representative",
             "ingest",
             "population",
             "cycle",
             "analysis",
             "simulation",
             "regeneration",
+            "cycles",
             "sweeps",
             "files"
         ]
     );
-    // A time–speed trace has no positions, so no route: the 22 other charts of docs/report.md.
+    // A time–speed trace has no positions, so no route: the 22 other charts of docs/report.md,
+    // and four per cycle set beside the built one (HWFET, WLTC class 2).
     let stems: Vec<&str> = c.charts.iter().map(|(s, _)| s.as_str()).collect();
     assert!(!stems.contains(&"route"));
-    assert_eq!(stems.len(), 22, "{stems:?}");
+    assert_eq!(stems.len(), 22 + 2 * 4, "{stems:?}");
     let rendered = drivecycle_pipeline::report::render(&back, false, &mut |_| {}).expect("render");
     assert_eq!(
         rendered.files.last().map(|f| f.path.as_str()),
         Some(files::REPORT_HTML)
     );
-    assert_eq!(rendered.files.len(), 22 + 1, "SVG only, then the page");
+    assert_eq!(rendered.files.len(), 30 + 1, "SVG only, then the page");
 }
 
 /// Every crate of the workspace uses only crates of lower layers (docs/architecture.md).
