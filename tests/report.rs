@@ -301,9 +301,21 @@ fn the_report_inlines_every_chart_and_needs_no_network() {
     assert_eq!(html.matches("<svg ").count(), charts.len());
     // Nothing is fetched: the only URL is the SVG namespace name, which is never loaded.
     let without_ns = html.replace("xmlns=\"http://www.w3.org/2000/svg\"", "");
-    for bad in ["http://", "https://", "<link", "<script", "<img", "@import"] {
+    for bad in [
+        "http://",
+        "https://",
+        "<link",
+        "<script src",
+        "<img",
+        "@import",
+        "fetch(",
+        "XMLHttpRequest",
+    ] {
         assert!(!without_ns.contains(bad), "the report contains {bad}");
     }
+    // One script, inline, the project's own (crates/report/assets/interactive.js).
+    assert_eq!(html.matches("<script").count(), 1);
+    assert!(html.contains("<script>\n// drivecycle report: hover read-outs"));
     for id in [
         "summary",
         "cycle",
@@ -501,13 +513,14 @@ fn the_report_renders_its_charts_in_chromium() {
         "charts have their lines"
     );
 
-    // A screenshot of the top of the page: the summary, the route or first charts in colour.
+    // A screenshot of the top of the page: the summary and its narrative, the route, the first
+    // charts in colour.
     let shot = tmp.path().join("report.png");
     let o = Command::new(&browser)
         .args(chromium_args(&tmp.path().join("profile-shot")))
         .args([
             format!("--screenshot={}", shot.display()),
-            "--window-size=1280,4000".into(),
+            "--window-size=1280,9000".into(),
             url.clone(),
         ])
         .output()
@@ -519,7 +532,7 @@ fn the_report_renders_its_charts_in_chromium() {
     let mut reader = dec.read_info().expect("PNG header");
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).expect("PNG data");
-    assert_eq!((info.width, info.height), (1280, 4000));
+    assert_eq!((info.width, info.height), (1280, 9000));
     let px = info.color_type.samples();
     let mut colours = std::collections::HashSet::new();
     // Pixels in the charts' first two series colours (Tableau blue #4e79a7, orange #f28e2b):
@@ -541,6 +554,100 @@ fn the_report_renders_its_charts_in_chromium() {
     if let Ok(keep) = std::env::var("DRIVECYCLE_KEEP_SCREENSHOT") {
         std::fs::copy(&shot, keep).expect("keep screenshot");
     }
+}
+
+/// The DOM of the report after its script ran, opened at `fragment`.
+fn dom_after_script(browser: &Path, profile: &Path, fragment: &str) -> String {
+    let url = format!(
+        "file://{}#{fragment}",
+        results().dir.join("report.html").display()
+    );
+    let o = Command::new(browser)
+        .args(chromium_args(profile))
+        .args(["--virtual-time-budget=5000", "--dump-dom", &url])
+        .output()
+        .expect("chromium runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+#[test]
+fn hovering_a_chart_in_chromium_reads_back_the_simulated_values() {
+    let Some(browser) = chromium() else {
+        eprintln!("skipped: no chromium on PATH (apt-get install chromium)");
+        return;
+    };
+    let r = results();
+    let tmp = tempfile::tempdir().expect("temp dir");
+    // A synthetic mouse move over the speed chart at t = 600 s (the script's #hover= link).
+    let dom = dom_after_script(&browser, &tmp.path().join("p1"), "hover=speed_follow@600");
+    let shown: Vec<&str> = dom
+        .split("<div class=\"dc-readout\">")
+        .skip(1)
+        .filter_map(|d| d.split("</div>").next())
+        .collect();
+    assert_eq!(shown.len(), 1, "one read-out shown: {shown:?}");
+    // "time 598.7 s · simulated vehicle: 8.382 km/h · cycle: 8.488 km/h"
+    let text = shown[0];
+    let value = |label: &str| -> f64 {
+        let at = text
+            .find(label)
+            .unwrap_or_else(|| panic!("no {label} in {text}"))
+            + label.len();
+        text[at..]
+            .split_whitespace()
+            .next()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no number after {label} in {text}"))
+    };
+    let t = value("time ");
+    assert!((t - 600.0).abs() < 3.0, "hovered at {t} s, not near 600 s");
+    // The values at that time in sim_steps.csv, interpolated as the line is drawn.
+    let (names, cols) = columns(&r.dir.join("sim_steps.csv"));
+    let time = col(&names, &cols, "time_s");
+    let at = |name: &str| {
+        let y = col(&names, &cols, name);
+        let k = time.iter().position(|x| *x > t).expect("inside the run");
+        y[k - 1] + (t - time[k - 1]) / (time[k] - time[k - 1]) * (y[k] - y[k - 1])
+    };
+    for (label, column) in [
+        ("simulated vehicle: ", "speed_kmh"),
+        ("cycle: ", "target_speed_kmh"),
+    ] {
+        let (got, want) = (value(label), at(column));
+        assert!(
+            (got - want).abs() < 0.01,
+            "{label}{got} km/h read back, {want} km/h in sim_steps.csv at {t} s"
+        );
+    }
+    // Every chart with several series gets a toggle for each.
+    assert!(
+        dom.contains("<button type=\"button\" aria-pressed=\"true\">simulated vehicle</button>")
+    );
+
+    // Zoom to 200–400 s: the lines are redrawn from their data over that range only.
+    let dom = dom_after_script(
+        &browser,
+        &tmp.path().join("p2"),
+        "zoom=speed_follow@200-400",
+    );
+    let svg_at = dom.find("id=\"chart-speed_follow\"").expect("chart");
+    let svg = &dom[svg_at..svg_at + dom[svg_at..].find("</svg>").expect("end")];
+    assert!(svg.contains("data-zoom=\"200.0 400.0\""), "not zoomed");
+    let lines = lines_of(&format!("<svg {svg}"));
+    let sim = lines
+        .iter()
+        .find(|l| l.0 == "simulated vehicle")
+        .expect("line");
+    assert!(
+        sim.2.iter().all(|p| p.0 > 198.0 && p.0 < 402.0),
+        "points outside the zoom"
+    );
+    assert!(
+        sim.2.len() > 150 && sim.2.len() < 260,
+        "{} points in 200 s",
+        sim.2.len()
+    );
 }
 
 #[test]
@@ -568,5 +675,374 @@ fn report_names_a_damaged_result_file_and_writes_nothing() {
     assert!(
         err.contains("cycle.csv") && err.contains("line 3") && err.contains("speed_kmh"),
         "{err}"
+    );
+}
+
+/// A chart of the shared run, as SVG text.
+fn chart(name: &str) -> String {
+    let p = results().dir.join("charts").join(format!("{name}.svg"));
+    std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// The value of attribute `name` in an SVG element's text.
+fn attr<'a>(element: &'a str, name: &str) -> Option<&'a str> {
+    let key = format!(" {name}=\"");
+    let at = element.find(&key)? + key.len();
+    element[at..].split('"').next()
+}
+
+/// A drawn line: series name, panel, points (x, y) in data units.
+type DrawnLine = (String, Option<String>, Vec<(f64, f64)>);
+
+/// Every hand-drawn line of a chart: its series name, panel, and points in data units (read
+/// back through its `data-map`).
+fn lines_of(svg: &str) -> Vec<DrawnLine> {
+    svg.split("<polyline")
+        .skip(1)
+        .filter_map(|e| {
+            // Up to the tag's end: "/>" in a file, ">" in a browser's DOM.
+            let e = &e[..e.find('>')?];
+            let series = attr(e, "data-series")?.to_string();
+            let m: Vec<f64> = attr(e, "data-map")?
+                .split(' ')
+                .map(|v| v.parse().expect("map number"))
+                .collect();
+            let inv =
+                |p: f64, lo: f64, hi: f64, p0: f64, p1: f64| lo + (p - p0) / (p1 - p0) * (hi - lo);
+            let pts = attr(e, "points")?
+                .split(' ')
+                .filter_map(|xy| {
+                    let (a, b) = xy.split_once(',')?;
+                    let (a, b): (f64, f64) = (a.parse().ok()?, b.parse().ok()?);
+                    Some((
+                        inv(a, m[0], m[1], m[2], m[3]),
+                        inv(b, m[4], m[5], m[6], m[7]),
+                    ))
+                })
+                .collect();
+            Some((series, attr(e, "data-panel").map(String::from), pts))
+        })
+        .collect()
+}
+
+#[test]
+fn the_regeneration_chart_and_csv_agree_with_the_regeneration_table() {
+    let r = results();
+    let runs = json(&r.dir, "regen.json");
+    let runs = runs.as_array().expect("regen runs");
+    let (names, cols) = columns(&r.dir.join("sim_regen.csv"));
+    let energy = chart("energy_regen");
+    let lines = lines_of(&energy);
+    let html = std::fs::read_to_string(r.dir.join("report.html")).expect("report.html");
+    let net = |x: &Value| num(&x["summary"]["energy"], "battery_net_kwh");
+    for x in runs {
+        let share = (num(x, "regen_share") * 100.0).round();
+        let e = &x["summary"]["energy"];
+        // The table's battery energy is out − in at the terminals (regen.json).
+        let want = num(e, "battery_out_kwh") - num(e, "battery_in_kwh");
+        assert!((net(x) - want).abs() < 1e-9);
+        let csv_last = *col(&names, &cols, &format!("energy_net_kwh_regen_{share}"))
+            .last()
+            .expect("rows");
+        assert!(
+            (csv_last - want).abs() < 1e-9,
+            "sim_regen.csv at {share} %: {csv_last} against out − in {want}"
+        );
+        // The chart's line ends there too (to the SVG's 0.01 px).
+        let (_, _, pts) = lines
+            .iter()
+            .find(|l| l.0 == format!("regen {share} %"))
+            .unwrap_or_else(|| panic!("no line for {share} %"));
+        let end = pts.last().expect("points").1;
+        assert!((end - want).abs() < 2e-3, "chart {end} against {want}");
+        // The caption's saving is the table's 0 % energy less this share's.
+        if share > 0.0 {
+            let saves = format!("{:.3} kWh at {share} %", net(&runs[0]) - net(x));
+            assert!(html.contains(&saves), "the caption does not say {saves}");
+        }
+    }
+}
+
+#[test]
+fn the_cycle_line_is_drawn_dashed_over_the_simulated_speed() {
+    let svg = chart("speed_follow");
+    let sim = svg
+        .find("data-series=\"simulated vehicle\"")
+        .expect("simulated line");
+    let cycle = svg.find("data-series=\"cycle\"").expect("cycle line");
+    assert!(
+        cycle > sim,
+        "the cycle is drawn first, under the simulated speed"
+    );
+    let e = &svg[cycle..];
+    let e = &e[..e.find("/>").expect("end")];
+    assert!(
+        e.contains("stroke-dasharray"),
+        "the cycle line is not dashed"
+    );
+}
+
+#[test]
+fn smooth_curves_are_drawn_at_sub_pixel_precision() {
+    // Plotters rounds to whole pixels: a state of charge falling 5 % over 300 px was a staircase.
+    for name in ["soc_regen", "steady_torque", "steady_power"] {
+        let svg = chart(name);
+        let pts: Vec<&str> = svg
+            .split("points=\"")
+            .skip(1)
+            .filter(|_| true)
+            .flat_map(|p| p.split('"').next().unwrap_or("").split(' '))
+            .collect();
+        let fractional = pts
+            .iter()
+            .filter(|p| p.split(',').any(|v| v.contains('.') && !v.ends_with(".00")))
+            .count();
+        assert!(fractional > 50, "{name}: {fractional} sub-pixel points");
+    }
+}
+
+#[test]
+fn per_gear_charts_are_one_panel_per_gear() {
+    let a = json(&results().dir, "analysis.json");
+    let gears = a["gear_speeds"].as_array().expect("gears").len();
+    for name in ["torque_gears", "torque_demand_gears"] {
+        let panels: std::collections::BTreeSet<String> = lines_of(&chart(name))
+            .into_iter()
+            .filter_map(|l| l.1)
+            .collect();
+        assert_eq!(panels.len(), gears, "{name}: panels {panels:?}");
+    }
+}
+
+#[test]
+fn operating_point_charts_carry_the_motor_envelope_and_efficiency_contours() {
+    let a = json(&results().dir, "analysis.json");
+    let m = &a["motor"];
+    let g = &a["gear_speeds"][1];
+    // The default vehicle runs in gear 2: Table 6's 114.02 km/h at 6000 rpm is the top speed.
+    for (name, peak) in [
+        ("torque_speed", num(m, "peak_torque_nm")),
+        ("power_speed", num(m, "peak_power_kw")),
+    ] {
+        let lines = lines_of(&chart(name));
+        let env: Vec<(f64, f64)> = lines
+            .iter()
+            .filter(|l| l.0 == "motor envelope, gear 2")
+            .flat_map(|l| l.2.clone())
+            .collect();
+        assert!(!env.is_empty(), "{name}: no envelope");
+        let top = env.iter().map(|p| p.1).fold(f64::MIN, f64::max);
+        assert!(
+            (top - peak).abs() < 1e-3 * peak,
+            "{name}: envelope top {top}, motor {peak}"
+        );
+        let v_max = env.iter().map(|p| p.0).fold(f64::MIN, f64::max);
+        assert!(
+            (v_max - num(g, "speed_at_max_rpm_kmh")).abs() < 0.1,
+            "{name}: envelope ends at {v_max} km/h"
+        );
+        assert!(
+            lines.iter().any(|l| l.0.starts_with("efficiency ")),
+            "{name}: no efficiency contour"
+        );
+    }
+}
+
+#[test]
+fn reference_labels_keep_off_the_data() {
+    let svg = chart("sweep_mass_kg_power");
+    let at = svg.find(">\nmotor limit\n</text>").expect("label");
+    let tag = &svg[svg[..at].rfind("<text").expect("text")..at];
+    let x: f64 = attr(tag, "x").and_then(|v| v.parse().ok()).expect("x");
+    let y: f64 = attr(tag, "y").and_then(|v| v.parse().ok()).expect("y");
+    let right = attr(tag, "text-anchor") == Some("end");
+    // The label's box: about 80 px wide, 14 px tall, above its anchor point.
+    let (x0, x1) = if right { (x - 80.0, x) } else { (x, x + 80.0) };
+    for c in svg.split("<circle").skip(1) {
+        let cx: f64 = attr(c, "cx")
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(f64::NAN);
+        let cy: f64 = attr(c, "cy")
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(f64::NAN);
+        assert!(
+            !(cx > x0 - 4.0 && cx < x1 + 4.0 && cy > y - 20.0 && cy < y + 8.0),
+            "a data point at ({cx}, {cy}) is under the label at ({x}, {y})"
+        );
+    }
+}
+
+#[test]
+fn every_line_chart_names_units_on_both_axes_and_the_footer_is_plain_text() {
+    let dir = results().dir.join("charts");
+    for e in std::fs::read_dir(&dir).expect("charts") {
+        let p = e.expect("entry").path();
+        if p.extension().is_none_or(|x| x != "svg") {
+            continue;
+        }
+        let svg = std::fs::read_to_string(&p).expect("svg");
+        for e in svg
+            .split("<polyline")
+            .skip(1)
+            .filter(|e| e.contains("data-x="))
+        {
+            for axis in ["data-x", "data-y"] {
+                let label = attr(e, axis).unwrap_or("");
+                assert!(
+                    label.contains('(') && label.ends_with(')'),
+                    "{}: axis {label:?} has no unit",
+                    p.display()
+                );
+            }
+        }
+    }
+    let html = std::fs::read_to_string(results().dir.join("report.html")).expect("html");
+    let footer = &html[html.find("<footer>").expect("footer")..];
+    assert!(!footer.contains('`'), "raw Markdown in the footer");
+}
+
+/// The plain text of a report section.
+fn section_text(html: &str, id: &str) -> String {
+    let a = html
+        .find(&format!("<section id=\"{id}\">"))
+        .unwrap_or_else(|| panic!("no section {id}"));
+    let b = a + html[a..].find("</section>").expect("section end");
+    let mut out = String::new();
+    let mut in_tag = false;
+    for c in html[a..b].chars() {
+        match c {
+            '<' => in_tag = true,
+            '>' => in_tag = false,
+            c if !in_tag => out.push(c),
+            _ => {}
+        }
+    }
+    out.replace("&#39;", "'").replace("&gt;", ">")
+}
+
+#[test]
+fn the_narrative_says_where_the_data_came_from_and_what_it_means() {
+    let r = results();
+    let html = std::fs::read_to_string(r.dir.join("report.html")).expect("html");
+    let run = json(&r.dir, "run.json");
+    let data = section_text(&html, "data");
+    assert_eq!(
+        data.contains("synthetic"),
+        run["demo"] == Value::Bool(true),
+        "the demo, and only the demo, is flagged synthetic: {data}"
+    );
+    let build = json(&r.dir, "build.json");
+    let one = build["population"]["traces"]
+        .as_array()
+        .expect("traces")
+        .len()
+        == 1;
+    let rep = section_text(&html, "representative");
+    assert_eq!(rep.contains("The population is one trace"), one, "{rep}");
+    // The range and the limiting component from sim_summary.json, by hand: each peak over its
+    // limit; on the Kathmandu run torque leads (142.7 of 200 N·m, 71 %).
+    let s = json(&r.dir, "sim_summary.json");
+    let veh = section_text(&html, "vehicle");
+    let range = format!(
+        "{:.1} km using the state of charge",
+        num(&s, "range_soc_km")
+    );
+    assert!(veh.contains(&range), "{veh}");
+    let a = json(&r.dir, "analysis.json");
+    let m = &a["motor"];
+    let mut shares = [
+        (
+            "motor torque",
+            num(&s, "max_torque_nm") / num(m, "peak_torque_nm"),
+        ),
+        (
+            "motor power",
+            num(&s, "peak_motor_power_kw") / num(m, "peak_power_kw"),
+        ),
+        (
+            "motor speed",
+            num(&s, "max_motor_speed_rpm") / num(m, "max_speed_rpm"),
+        ),
+        (
+            "battery discharge current",
+            num(&s, "max_discharge_current_a") / num(&s, "pack_max_discharge_current_a"),
+        ),
+        (
+            "battery charge current",
+            num(&s, "max_regen_current_a") / num(&s, "pack_max_charge_current_a"),
+        ),
+    ];
+    shares.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let want = format!(
+        "The limiting component on this cycle is the {}",
+        shares[0].0
+    );
+    assert!(veh.contains(&want), "{veh}");
+    let gear = &a["recommendation"]["gear"];
+    assert!(veh.contains(&format!("Recommended gear: {gear}")), "{veh}");
+    // 120 km × Wh/km of the summary.
+    let usable = format!("{:.1} kWh usable", 120.0 * num(&s, "wh_per_km") / 1000.0);
+    assert!(veh.contains(&usable), "{veh}");
+}
+
+#[test]
+fn every_compared_cycle_gets_the_studys_per_cycle_figures() {
+    // HWFET and WLTC class 2 always; a CSV named with --compare-cycle too.
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let dir = tmp.path().join("out");
+    let udds = root().join("cycles/udds.csv").display().to_string();
+    let kathmandu = root().join("cycles/kathmandu.csv").display().to_string();
+    let dir_s = dir.display().to_string();
+    crate::util::ok(&[
+        "run",
+        &udds,
+        "-o",
+        &dir_s,
+        "--candidates",
+        "200",
+        "--no-png",
+        "--compare-cycle",
+        &kathmandu,
+    ]);
+    let a = json(&dir, "analysis.json");
+    let names: Vec<&str> = a["cycles"]
+        .as_array()
+        .expect("cycles")
+        .iter()
+        .filter_map(|c| c["cycle"].as_str())
+        .collect();
+    assert_eq!(names.len(), 4, "{names:?}");
+    assert_eq!(&names[1..3], ["hwfet", "wltc2"]);
+    assert!(names[3].ends_with("kathmandu.csv"), "{names:?}");
+    for (k, stem) in [(1, "hwfet"), (2, "wltc2"), (3, "kathmandu")] {
+        for fig in [
+            "torque_demand_gears",
+            "motor_power",
+            "soc_regen",
+            "energy_regen",
+        ] {
+            let p = dir.join(format!("charts/cycle{k}_{stem}_{fig}.svg"));
+            assert!(p.is_file(), "{} missing", p.display());
+        }
+    }
+    // HWFET's net energy at 50 % is what `drivecycle sim` gives on its own.
+    let sim = crate::util::ok(&["sim", "hwfet", "--regen-share", "0.5", "--json"]);
+    let sim: Value = serde_json::from_str(&sim).expect("sim json");
+    let want = num(&sim["energy"], "battery_net_kwh");
+    let svg =
+        std::fs::read_to_string(dir.join("charts/cycle1_hwfet_energy_regen.svg")).expect("svg");
+    let (_, _, pts) = lines_of(&svg)
+        .into_iter()
+        .find(|l| l.0 == "regen 50 %")
+        .expect("50 % line");
+    let end = pts.last().expect("points").1;
+    assert!(
+        (end - want).abs() < 2e-3,
+        "chart ends at {end}, sim says {want}"
+    );
+    let html = std::fs::read_to_string(dir.join("report.html")).expect("html");
+    assert!(
+        html.contains(&format!("<td class=\"num\">{want:.3}</td>")),
+        "table has {want:.3}"
     );
 }

@@ -60,7 +60,7 @@ pub fn run_with(
         duration_s: o.duration_s,
         keep_non_driving: o.keep_non_driving,
         step_s: o.step_s,
-        ..Default::default()
+        ..drivecycle_pipeline::RunOptions::default()
     };
     if inputs.is_empty() {
         return Err(crate::fail(format!("no input files in {inputs:?}")));

@@ -59,6 +59,9 @@ pub struct RunOptions {
     /// Scrub every trace's ends and positions before anything else sees it
     /// (`drivecycle_ingest::apply_privacy`); `None` keeps the traces as cleaned.
     pub privacy: Option<PrivacyOptions>,
+    /// More cycles to set beside the built one, HWFET and WLTC class 2 (a bundled cycle's name
+    /// or a time–speed CSV): in the per-gear analysis, the sweeps and the per-cycle figures.
+    pub compare_cycles: Vec<String>,
 }
 
 impl Default for RunOptions {
@@ -70,6 +73,7 @@ impl Default for RunOptions {
             keep_non_driving: false,
             step_s: 1.0,
             privacy: None,
+            compare_cycles: Vec::new(),
         }
     }
 }
@@ -144,6 +148,9 @@ impl Job {
         }
         for p in &inputs {
             std::fs::File::open(p).with_context(|| format!("reading {}", p.display()))?;
+        }
+        for c in &options.compare_cycles {
+            Cycle::load(c).with_context(|| format!("compare cycle {c}"))?;
         }
         let clean = CleanOptions {
             step_s: Some(options.step_s),
@@ -312,7 +319,18 @@ pub fn run_with(
     ));
 
     p.start("quasi-static analysis per gear");
-    let cycles = stages::with_reference_cycles(&built.cycle)?;
+    let mut cycles = stages::with_reference_cycles(&built.cycle)?;
+    for name in &job.options.compare_cycles {
+        let mut c = Cycle::load(name).with_context(|| format!("compare cycle {name}"))?;
+        // A file is named by its absolute path, so the report can read it again.
+        if drivecycle_cycle::bundled(name).is_none() {
+            c.name = std::fs::canonicalize(name)
+                .map_or_else(|_| name.clone(), |p| p.display().to_string());
+        }
+        if !cycles.iter().any(|x| x.name == c.name) {
+            cycles.push(c);
+        }
+    }
     let analysis = stages::analyze(&job.vehicle, &cycles);
     p.done(&format!(
         "analysis: {} cycles, recommended gear {}",

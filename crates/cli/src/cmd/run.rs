@@ -63,6 +63,10 @@ pub struct RunArgs {
     /// Print the summary as JSON instead of text.
     #[arg(long)]
     json: bool,
+    /// Another cycle to set beside the built one, HWFET and WLTC class 2 (a bundled cycle's
+    /// name or a time–speed CSV); repeatable.
+    #[arg(long = "compare-cycle", value_name = "NAME_OR_CSV")]
+    compare_cycles: Vec<String>,
 }
 
 impl RunArgs {
@@ -89,6 +93,7 @@ impl RunArgs {
             keep_non_driving: self.keep_non_driving,
             step_s: self.step,
             privacy: self.privacy.options()?,
+            compare_cycles: self.compare_cycles.clone(),
         })
     }
 }

@@ -5,6 +5,9 @@
 //! back from the folder it wrote, `report DIR` from the folder as it is, so both give the same
 //! bytes.
 
+mod cycles;
+mod motor;
+mod narrative;
 mod sections;
 
 use std::path::Path;
@@ -97,7 +100,10 @@ fn rasterise(_charts: &[(String, Svg)]) -> anyhow::Result<Vec<Option<Vec<u8>>>> 
 pub fn compose(r: &RunResults, progress: &mut dyn FnMut(&str)) -> Composed {
     let mut charts = Charts { list: Vec::new() };
     let what = if r.info.demo {
-        format!("the bundled demo data ({})", r.info.inputs.join(", "))
+        format!(
+            "the bundled demo data ({}, a synthetic log: see below)",
+            r.info.inputs.join(", ")
+        )
     } else {
         r.info.inputs.join(", ")
     };
@@ -108,7 +114,7 @@ pub fn compose(r: &RunResults, progress: &mut dyn FnMut(&str)) -> Composed {
             r.info.vehicle
         )],
         footer: format!(
-            "Made by {} (drivecycle run, seed {}, {} candidates). Re-render with `drivecycle report DIR`.",
+            "Made by {} (drivecycle run, seed {}, {} candidates). Draw it again from this folder with: drivecycle report DIR",
             r.info.tool, r.info.seed, r.info.candidates
         ),
         ..Document::default()
@@ -116,6 +122,9 @@ pub fn compose(r: &RunResults, progress: &mut dyn FnMut(&str)) -> Composed {
     let traces = named_traces(r);
     doc.sections
         .push(summary_section(r, &traces, &mut charts, progress));
+    doc.sections.push(narrative::vehicle(r));
+    doc.sections.push(narrative::data_source(r));
+    doc.sections.push(narrative::representativeness(r));
     doc.sections.push(sections::ingest(&r.ingest));
     progress("population");
     doc.sections
@@ -133,6 +142,8 @@ pub fn compose(r: &RunResults, progress: &mut dyn FnMut(&str)) -> Composed {
         &r.regen_series,
         &mut charts,
     ));
+    progress("every cycle compared");
+    doc.sections.push(cycles::section(r, &mut charts, progress));
     progress("sweeps");
     doc.sections
         .push(sections::sweeps(&r.sweeps, &r.analysis.motor, &mut charts));
@@ -297,6 +308,7 @@ impl Charts {
     ) -> Block {
         match svg {
             Ok(svg) => {
+                let svg = svg.with_id(&format!("chart-{stem}"));
                 self.list.push((stem.to_string(), svg.clone()));
                 Block::Figure {
                     svg,
