@@ -13,22 +13,42 @@ const GPS_TOPICS: [&str; 3] = [
     "vehicle_global_position",
 ];
 
-fn best<T>(mut f: impl FnMut() -> T) -> Duration {
-    let mut best = Duration::MAX;
+/// CPU time of this thread.
+fn thread_cpu() -> Duration {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid timespec for the call to fill.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
+/// The best wall time and the best CPU time of several runs.
+fn best<T>(mut f: impl FnMut() -> T) -> (Duration, Duration) {
+    let (mut wall, mut cpu) = (Duration::MAX, Duration::MAX);
     let start = Instant::now();
     let mut runs = 0;
     while runs < 3 || (start.elapsed() < Duration::from_secs(2) && runs < 200) {
-        let t = Instant::now();
+        let (t, c) = (Instant::now(), thread_cpu());
         std::hint::black_box(f());
-        best = best.min(t.elapsed());
+        wall = wall.min(t.elapsed());
+        cpu = cpu.min(thread_cpu().saturating_sub(c));
         runs += 1;
     }
-    best
+    (wall, cpu)
 }
 
-/// Decodes every field of every sample into columns, as pyulog's `ULog` does into NumPy
-/// arrays (what a CSV export or a plot needs); the sum keeps the work from being optimised out.
-fn every_field(u: &Ulog) -> f64 {
+/// Decodes every field of every sample into typed columns, as pyulog's `ULog` does into NumPy
+/// arrays of the fields' types: the like-for-like comparison with pyulog.
+fn every_field(u: &Ulog) -> usize {
+    let cols = u.columns();
+    std::hint::black_box(&cols);
+    cols.iter().map(Vec::len).sum()
+}
+
+/// The same, each field as `f64` (`decode_f64`); the sum keeps the work from being optimised out.
+fn every_field_f64(u: &Ulog) -> f64 {
     let mut acc = 0.0;
     let mut col = Vec::new();
     for d in &u.datasets {
@@ -88,8 +108,8 @@ fn main() {
     });
     // Rows start with `|` so a script can pick them out (yule_log prints to stdout too).
     println!(
-        "| {:<34} {:>8} {:>14} {:>9} {:>9}",
-        "file: what", "MB", "reader", "ms", "MB/s"
+        "| {:<34} {:>8} {:>14} {:>9} {:>9} {:>9}",
+        "file: what", "MB", "reader", "ms", "MB/s", "CPU ms"
     );
     for path in files.split(':').filter(|p| !p.is_empty()) {
         let file = match std::fs::File::open(path) {
@@ -133,15 +153,21 @@ fn main() {
             .unwrap_or_default();
         if std::env::var("ULOG_BENCH_ONLY_FULL").is_ok() {
             // A damaged file: how fast the reader gets through it (resynchronisation).
-            let d = best(|| Ulog::parse(data, path).map(|u| u.datasets.len()));
-            let s = d.as_secs_f64();
+            let d = if std::env::var("ULOG_BENCH_EVERY_FIELD").is_ok() {
+                // For profiling the every-field decode alone.
+                best(|| Ulog::parse(data, path).map(|u| every_field(&u)))
+            } else {
+                best(|| Ulog::parse(data, path).map(|u| u.datasets.len()))
+            };
+            let s = d.0.as_secs_f64();
             println!(
-                "| {:<34} {:>8.1} {:>14} {:>9.2} {:>9.0}",
+                "| {:<34} {:>8.1} {:>14} {:>9.2} {:>9.0} {:>9.2}",
                 format!("{name}: full decode"),
                 mb,
                 "drivecycle",
                 s * 1e3,
-                mb / s
+                mb / s,
+                d.1.as_secs_f64() * 1e3
             );
             continue;
         }
@@ -149,7 +175,7 @@ fn main() {
             topics: TopicFilter::only(GPS_TOPICS),
         };
         let gps_samples = |u: Ulog<'_>| u.datasets.iter().map(|d| d.len()).sum::<usize>();
-        let rows: [(&str, &str, Duration); 7] = [
+        let rows: [(&str, &str, (Duration, Duration)); 8] = [
             (
                 "full decode",
                 "drivecycle",
@@ -159,6 +185,11 @@ fn main() {
                 "full decode + every field",
                 "drivecycle",
                 best(|| Ulog::parse(data, path).map(|u| every_field(&u))),
+            ),
+            (
+                "full decode + every field as f64",
+                "drivecycle",
+                best(|| Ulog::parse(data, path).map(|u| every_field_f64(&u))),
             ),
             (
                 "full decode + every field, by row",
@@ -182,15 +213,16 @@ fn main() {
             ),
             ("GPS only", "yule_log 0.4", best(|| yule_gps(data))),
         ];
-        for (what, reader, d) in rows {
+        for (what, reader, (d, cpu)) in rows {
             let s = d.as_secs_f64();
             println!(
-                "| {:<34} {:>8.1} {:>14} {:>9.2} {:>9.0}",
+                "| {:<34} {:>8.1} {:>14} {:>9.2} {:>9.0} {:>9.2}",
                 format!("{name}: {what}"),
                 mb,
                 reader,
                 s * 1e3,
-                mb / s
+                mb / s,
+                cpu.as_secs_f64() * 1e3
             );
         }
     }

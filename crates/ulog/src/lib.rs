@@ -42,6 +42,7 @@
 //! ```
 #![forbid(unsafe_code)]
 
+mod columns;
 mod decoder;
 mod error;
 #[cfg(feature = "px4-events")]
@@ -54,6 +55,7 @@ mod reader;
 mod types;
 mod writer;
 
+pub use columns::Column;
 pub use decoder::{
     Damage, DamageKind, DamageReport, DecodeError, Decoder, Event, RawMessage, Step, Subscription,
     TopicFilter,
