@@ -27,13 +27,17 @@ pub struct Format {
 impl Format {
     /// Parses the body of an `F` message the way pyulog does (text after a second `:` is ignored).
     pub fn parse(body: &[u8]) -> Result<Format, String> {
-        let text = utf8_ignore(body);
+        // Borrowed when valid UTF-8 (always, in a sound log): no copy of the whole text.
+        let text: std::borrow::Cow<'_, str> = match std::str::from_utf8(body) {
+            Ok(t) => t.into(),
+            Err(_) => utf8_ignore(body).into(),
+        };
         let mut parts = text.split(':');
         let name = parts.next().unwrap_or_default().to_string();
         let Some(spec) = parts.next() else {
             return Err(format!("format `{name}` has no `:`"));
         };
-        let mut fields = Vec::new();
+        let mut fields = Vec::with_capacity(spec.bytes().filter(|&b| b == b';').count());
         for f in spec.split(';').filter(|f| !f.is_empty()) {
             let mut words = f.split(' ');
             let type_str = words.next().unwrap_or_default();
@@ -100,7 +104,9 @@ pub struct Layout {
     pub size: usize,
     /// Byte offset of the top-level `timestamp` field, if there is one.
     pub timestamp_offset: Option<usize>,
-    index: HashMap<String, usize>,
+    /// Field indices sorted by name (the first of equal names first): lookups by binary search
+    /// without a copy of every name.
+    index: Vec<u32>,
 }
 
 /// Nesting deeper than this is taken as a loop in the definitions.
@@ -129,12 +135,9 @@ impl Layout {
             .iter()
             .find(|f| f.name == "timestamp")
             .map(|f| f.offset);
-        let index = fields
-            .iter()
-            .enumerate()
-            .map(|(i, f)| (f.name.clone(), i))
-            .rev()
-            .collect();
+        let mut index: Vec<u32> = (0..fields.len() as u32).collect();
+        // Stable: of two fields with one name (never in a sound log), the first is found.
+        index.sort_by(|&a, &b| fields[a as usize].name.cmp(&fields[b as usize].name));
         Ok(Layout {
             name: name.to_string(),
             fields,
@@ -176,18 +179,23 @@ impl Layout {
             fields: Vec::new(),
             size: 0,
             timestamp_offset: None,
-            index: HashMap::new(),
+            index: Vec::new(),
         })
     }
 
     /// The field called `name`.
     pub fn field(&self, name: &str) -> Option<&Field> {
-        self.index.get(name).and_then(|&i| self.fields.get(i))
+        self.field_index(name).and_then(|i| self.fields.get(i))
     }
 
     /// Index of the field called `name`.
     pub fn field_index(&self, name: &str) -> Option<usize> {
-        self.index.get(name).copied()
+        let name_of = |i: u32| self.fields.get(i as usize).map_or("", |f| f.name.as_str());
+        let at = self.index.partition_point(|&i| name_of(i) < name);
+        self.index
+            .get(at)
+            .filter(|&&i| name_of(i) == name)
+            .map(|&i| i as usize)
     }
 
     /// The `timestamp` of one payload (0 when the topic has none or the payload is short).
@@ -246,6 +254,30 @@ impl Layout {
     }
 }
 
+/// `{prefix}{name}[{i}]{suffix}`, without the formatting machinery (a layout has thousands).
+fn element_name(prefix: &str, name: &str, i: usize, suffix: &str) -> String {
+    let mut digits = [0u8; 20];
+    let mut k = digits.len();
+    let mut v = i;
+    loop {
+        k -= 1;
+        digits[k] = b'0' + (v % 10) as u8;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    let digits = std::str::from_utf8(&digits[k..]).unwrap_or_default();
+    let mut s = String::with_capacity(prefix.len() + name.len() + digits.len() + 2 + suffix.len());
+    s.push_str(prefix);
+    s.push_str(name);
+    s.push('[');
+    s.push_str(digits);
+    s.push(']');
+    s.push_str(suffix);
+    s
+}
+
 fn flatten_into(
     type_name: &str,
     prefix: &str,
@@ -278,15 +310,18 @@ fn flatten_into(
             if n > 0 {
                 for i in 0..n {
                     out.push(Field {
-                        name: format!("{prefix}{}[{i}]", f.name),
+                        name: element_name(prefix, &f.name, i, ""),
                         ty: t,
                         offset: *size,
                     });
                     *size += t.size();
                 }
             } else {
+                let mut name = String::with_capacity(prefix.len() + f.name.len());
+                name.push_str(prefix);
+                name.push_str(&f.name);
                 out.push(Field {
-                    name: format!("{prefix}{}", f.name),
+                    name,
                     ty: t,
                     offset: *size,
                 });
@@ -294,7 +329,7 @@ fn flatten_into(
             }
         } else if n > 0 {
             for i in 0..n {
-                let p = format!("{prefix}{}[{i}].", f.name);
+                let p = element_name(prefix, &f.name, i, ".");
                 flatten_into(&f.type_name, &p, formats, depth + 1, budget, out, size)?;
             }
         } else {
@@ -343,6 +378,23 @@ mod tests {
         assert_eq!(l.size, 31);
         assert_eq!(l.field("esc[1].esc_rpm").unwrap().offset, 20);
         assert_eq!(l.timestamp_offset, Some(0));
+        assert_eq!(l.field_index("esc[1]._padding0[2]"), Some(11));
+        assert_eq!(l.field_index("esc[2].esc_rpm"), None);
+        assert_eq!(l.field_index(""), None);
+    }
+
+    #[test]
+    fn array_names_past_ten_and_the_first_of_two_equal_names() {
+        let mut formats = HashMap::new();
+        let f = Format::parse(b"t:uint64_t timestamp;float[12] x;int8_t x[3];").unwrap();
+        formats.insert(f.name.clone(), f);
+        let l = Layout::flatten("t", &formats).unwrap();
+        assert_eq!(l.fields[12].name, "x[11]");
+        assert_eq!(l.field("x[10]").map(|f| f.offset), Some(8 + 10 * 4));
+        // `int8_t x[3]` is a field named `x[3]` (pyulog reads the name as written), after
+        // the array's own `x[3]`: the array's is found.
+        assert_eq!(l.fields[13].name, "x[3]");
+        assert_eq!(l.field("x[3]").map(|f| f.ty), Some(BaseType::Float));
     }
 
     #[test]
