@@ -40,9 +40,19 @@ PY
 rm -rf corpus
 mkdir -p corpus/{ulog,gpx,nmea,gpscsv,mcap,cycle_csv,vehicle}
 
-# ULog: the first 16 KB of each log (header, definitions and the first data), as -max_len.
+# ULog: of each log, two small sound logs cut out of it by crates/ulog/examples/cut_ulog.rs
+# (the definitions of 3-4 topics, GPS first, their subscriptions and first samples, a few
+# info, parameter, logged-string, sync and dropout messages; 0.3-4 KB), and its first 4000
+# bytes (header and definitions only: a PX4 log's definitions run to 20-35 KB, so a plain cut
+# never reaches the data section, and 16 KB cuts made the target 6x slower for that).
+cargo build -q --manifest-path ../Cargo.toml -p drivecycle-ulog --example cut_ulog
+cut_ulog=$(cd .. && cargo metadata -q --format-version 1 --no-deps |
+  python3 -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')/debug/examples/cut_ulog
 for f in "$data"/ulog/*.ulg "$data"/derived/*.ulg; do
-  head -c 16384 "$f" >corpus/ulog/"$(basename "$f" .ulg)"
+  b=$(basename "$f" .ulg)
+  head -c "$max" "$f" >corpus/ulog/"$b.head"
+  "$cut_ulog" "$f" corpus/ulog/"$b.gps3" 3 3 0 >/dev/null
+  "$cut_ulog" "$f" corpus/ulog/"$b.more4" 4 2 3 >/dev/null
 done
 for f in "$data"/gps-corpus/reference/*.gpx "$data"/gps/*.gpx; do put gpx "$f" 80; done
 for f in "$data"/gps-corpus/reference/*.nmea "$data"/gps/*.nmea "$data"/gps-corpus/reference/track/*.txt; do

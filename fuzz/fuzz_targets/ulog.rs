@@ -7,8 +7,9 @@ use drivecycle_ingest::{read_ulog_gps, UlogGpsOptions};
 use drivecycle_ulog::{Decoder, Event, ReadOptions, StreamReader, TopicFilter, Ulog};
 use libfuzzer_sys::fuzz_target;
 
-/// Every event with its message body, feeding `data` in pieces of `piece(i)` bytes.
-fn events(data: &[u8], piece: impl Fn(usize) -> usize) -> Result<Vec<(Event, Vec<u8>)>, String> {
+/// Every event, with message bodies as absolute ranges of `data` (the same range is the same
+/// bytes, so no copy is needed to compare them), feeding `data` in pieces of `piece(i)` bytes.
+fn events(data: &[u8], piece: impl Fn(usize) -> usize) -> Result<Vec<Event>, String> {
     let mut dec = Decoder::new(TopicFilter::All);
     let mut out = Vec::new();
     let (mut start, mut end, mut calls) = (0usize, 0usize, 0usize);
@@ -19,9 +20,9 @@ fn events(data: &[u8], piece: impl Fn(usize) -> usize) -> Result<Vec<(Event, Vec
             .map_err(|e| e.to_string())?;
         let ev = match step.event {
             Event::Message(mut m) => {
-                let body = data[start + m.body.start..start + m.body.end].to_vec();
-                m.body = 0..0;
-                Some((Event::Message(m), body))
+                assert!(start + m.body.end <= data.len(), "body past the input");
+                m.body = start + m.body.start..start + m.body.end;
+                Some(Event::Message(m))
             }
             Event::NeedMore(_) => {
                 assert!(!eof, "NeedMore at the end of the input");
@@ -29,7 +30,7 @@ fn events(data: &[u8], piece: impl Fn(usize) -> usize) -> Result<Vec<(Event, Vec
                 None
             }
             Event::End => break,
-            e => Some((e, Vec::new())),
+            e => Some(e),
         };
         start += step.consumed;
         out.extend(ev);
