@@ -64,10 +64,13 @@ import os, sys, time
 from pyulog import ULog
 gps = ['vehicle_gps_position', 'sensor_gps', 'vehicle_global_position']
 def best(f, n):
-    b = float('inf')
+    # Best wall time and best CPU time of the thread (as the Rust bench measures both).
+    b, c = float('inf'), float('inf')
     for _ in range(n):
-        t = time.perf_counter(); f(); b = min(b, time.perf_counter() - t)
-    return b
+        t, u = time.perf_counter(), time.thread_time()
+        f()
+        b, c = min(b, time.perf_counter() - t), min(c, time.thread_time() - u)
+    return b, c
 tsv = open(sys.argv[6], 'w')
 for path in sys.argv[1:3] + sys.argv[5:6]:
     mb = os.path.getsize(path) / 1e6
@@ -75,9 +78,9 @@ for path in sys.argv[1:3] + sys.argv[5:6]:
     name = os.path.basename(path)
     whats = [('full decode', lambda: ULog(path)), ('GPS only', lambda: ULog(path, gps))]
     for what, f in whats[:1] if path == sys.argv[5] else whats:
-        s = best(f, n)
-        tsv.write('{}\t{}\t{}\n'.format(name, what, s))
-        print('| {:<34} {:>8.1f} {:>14} {:>9.2f} {:>9.0f}'.format(name + ': ' + what, mb, 'pyulog 1.3.0', s * 1e3, mb / s))
+        s, c = best(f, n)
+        tsv.write('{}\t{}\t{}\t{}\n'.format(name, what, s, c))
+        print('| {:<34} {:>8.1f} {:>14} {:>9.2f} {:>9.0f} {:>9.2f}'.format(name + ': ' + what, mb, 'pyulog 1.3.0', s * 1e3, mb / s, c * 1e3))
 tsv.close()
 for path in sys.argv[3:5]:
     u = ULog(path)
@@ -91,15 +94,28 @@ ULOG_BENCH_FILES="$sample:$big" cargo bench -q -p drivecycle-ulog --bench ulog 2
 ULOG_BENCH_FILES="$lost" ULOG_BENCH_ONLY_FULL=1 cargo bench -q -p drivecycle-ulog --bench ulog 2>/dev/null \
     | grep '^| formats' | tee -a "$out/ours.txt" || true
 
-echo "== every-field decode against pyulog's full decode (pyulog decodes every field)"
+# NumPy asks the kernel for huge pages for its large arrays; this crate forbids `unsafe` and
+# cannot (madvise), and on this VM a fresh 4 KiB page costs about 3 µs, so writing 100 MB of
+# columns into fresh memory costs more than decoding them. glibc can ask for the huge pages
+# itself (its hugetlb tunable, madvise mode): the every-field decode again with that setting.
+# (pyulog's times do not move with it: 3.10 s against 3.11 s of CPU on the big log.)
+GLIBC_TUNABLES=glibc.malloc.hugetlb=1 ULOG_BENCH_FILES="$sample:$big" ULOG_BENCH_ONLY_FULL=1 \
+    ULOG_BENCH_EVERY_FIELD=1 cargo bench -q -p drivecycle-ulog --bench ulog 2>/dev/null \
+    | grep '^| .*every field' | sed 's/every field/every field (THP)/' | tee -a "$out/ours.txt" || true
+
+echo "== every-field decode against pyulog's full decode (pyulog decodes every field): wall, CPU"
 for name in "$(basename "$sample")" big.ulg; do
-    theirs=$(awk -F'\t' -v n="$name" '$1 == n && $2 == "full decode" {print $3}' "$out/pyulog.tsv")
-    ours=$(awk -v n="$name: full decode + every field" 'index($0, "| " n " ") == 1 {print $(NF-1)}' "$out/ours.txt")
-    [ -n "$theirs" ] && [ -n "$ours" ] && awk -v t="$theirs" -v o="$ours" -v n="$name" \
-        'BEGIN { printf "| %-34s pyulog %9.2f ms, drivecycle %8.2f ms: %5.1fx\n", n, t * 1e3, o, t * 1e3 / o }'
+    for what in "every field" "every field (THP)"; do
+        theirs=$(awk -F'\t' -v n="$name" '$1 == n && $2 == "full decode" {print $3, $4}' "$out/pyulog.tsv")
+        ours=$(awk -v n="$name: full decode + $what" 'index($0, "| " n " ") == 1 {print $(NF-2), $NF; exit}' "$out/ours.txt")
+        [ -n "$theirs" ] && [ -n "$ours" ] && awk -v t="$theirs" -v o="$ours" -v n="$name, $what" \
+            'BEGIN { split(t, a, " "); split(o, b, " ");
+                printf "| %-34s pyulog %9.2f ms (CPU %8.2f), drivecycle %8.2f ms (CPU %7.2f): %5.1fx wall, %5.1fx CPU\n",
+                    n, a[1] * 1e3, a[2] * 1e3, b[1], b[2], a[1] * 1e3 / b[1], a[2] * 1e3 / b[2] }'
+    done
 done
 theirs=$(awk -F'\t' '$1 == "formats_lost_20mb.ulg" {print $3}' "$out/pyulog.tsv")
-ours=$(awk 'index($0, "| formats_lost_20mb.ulg: full decode ") == 1 {print $(NF-1)}' "$out/ours.txt")
+ours=$(awk 'index($0, "| formats_lost_20mb.ulg: full decode ") == 1 {print $(NF-2)}' "$out/ours.txt")
 [ -n "$theirs" ] && [ -n "$ours" ] && awk -v t="$theirs" -v o="$ours" \
     'BEGIN { printf "| %-34s pyulog %9.2f ms, drivecycle %8.2f ms: %5.1fx (%.0f MB/s)\n", "resync, formats lost", t * 1e3, o, t * 1e3 / o, 20.0 / (o / 1e3) }'
 ULOG_BENCH_RECOVERY=1 ULOG_BENCH_FILES="$damaged:$shared/ulog/pyulog_sample_log_small.ulg" \

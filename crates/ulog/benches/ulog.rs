@@ -1,7 +1,9 @@
 //! ULog read speed, this crate beside yule_log 0.4, on the files in `ULOG_BENCH_FILES`
 //! (colon-separated; default: the largest shared log). `scripts/bench-ingest.sh` runs it next
 //! to pyulog. Each figure is the best of several runs over a memory-mapped file already in the
-//! page cache (best-of, because the machine is shared).
+//! page cache (best-of, because the machine is shared): wall time, and the thread's CPU time
+//! (kernel time included: page faults on fresh memory count), which a loaded machine inflates
+//! far less.
 
 use std::time::{Duration, Instant};
 
@@ -153,8 +155,10 @@ fn main() {
             .unwrap_or_default();
         if std::env::var("ULOG_BENCH_ONLY_FULL").is_ok() {
             // A damaged file: how fast the reader gets through it (resynchronisation).
-            let d = if std::env::var("ULOG_BENCH_EVERY_FIELD").is_ok() {
-                // For profiling the every-field decode alone.
+            // With ULOG_BENCH_EVERY_FIELD, the every-field decode alone (for profiling, and for
+            // the script's run under another allocator setting).
+            let every = std::env::var("ULOG_BENCH_EVERY_FIELD").is_ok();
+            let d = if every {
                 best(|| Ulog::parse(data, path).map(|u| every_field(&u)))
             } else {
                 best(|| Ulog::parse(data, path).map(|u| u.datasets.len()))
@@ -162,7 +166,10 @@ fn main() {
             let s = d.0.as_secs_f64();
             println!(
                 "| {:<34} {:>8.1} {:>14} {:>9.2} {:>9.0} {:>9.2}",
-                format!("{name}: full decode"),
+                format!(
+                    "{name}: full decode{}",
+                    if every { " + every field" } else { "" }
+                ),
                 mb,
                 "drivecycle",
                 s * 1e3,
