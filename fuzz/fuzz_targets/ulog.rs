@@ -1,6 +1,6 @@
 //! Any bytes through the ULog reader: no panic, no hang, the same events whether the input
-//! arrives whole or in pieces (piece sizes taken from the input itself), and the same log from
-//! the stream reader as from the slice reader.
+//! arrives whole or in pieces (piece sizes taken from the input itself), and the same log (and
+//! the same every-field columns) from the stream reader as from the slice reader.
 #![no_main]
 
 use drivecycle_ingest::{read_ulog_gps, UlogGpsOptions};
@@ -55,7 +55,24 @@ fuzz_target!(|data: &[u8]| {
     let mut r = StreamReader::with_chunk(data, "fuzz", ReadOptions::default().topics, 64);
     let streamed = Ulog::read_from(&mut r, "fuzz");
     match (sliced, streamed) {
-        (Ok(a), Ok(b)) => assert!(a == b, "streamed log differs from the sliced one"),
+        (Ok(a), Ok(b)) => {
+            assert!(a == b, "streamed log differs from the sliced one");
+            // The every-field decode: a column per field, a value per sample, the same from
+            // samples kept in place as from copied ones.
+            let cols = a.columns();
+            for (d, c) in a.datasets.iter().zip(&cols) {
+                assert_eq!(c.len(), d.fields().len(), "columns of {}", d.name);
+                assert!(
+                    c.iter().all(|c| c.len() == d.len()),
+                    "column length of {}",
+                    d.name
+                );
+            }
+            assert!(
+                cols == b.columns(),
+                "streamed columns differ from the sliced ones"
+            );
+        }
         (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
         (a, b) => panic!("slice {:?} but stream {:?}", a.is_ok(), b.is_ok()),
     }
