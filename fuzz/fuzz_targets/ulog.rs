@@ -1,14 +1,15 @@
 //! Any bytes through the ULog reader: no panic, no hang, the same events whether the input
-//! arrives whole or in pieces (piece sizes taken from the input itself), and the same log from
-//! the stream reader as from the slice reader.
+//! arrives whole or in pieces (piece sizes taken from the input itself), and the same log (and
+//! the same every-field columns) from the stream reader as from the slice reader.
 #![no_main]
 
 use drivecycle_ingest::{read_ulog_gps, UlogGpsOptions};
 use drivecycle_ulog::{Decoder, Event, ReadOptions, StreamReader, TopicFilter, Ulog};
 use libfuzzer_sys::fuzz_target;
 
-/// Every event with its message body, feeding `data` in pieces of `piece(i)` bytes.
-fn events(data: &[u8], piece: impl Fn(usize) -> usize) -> Result<Vec<(Event, Vec<u8>)>, String> {
+/// Every event, with message bodies as absolute ranges of `data` (the same range is the same
+/// bytes, so no copy is needed to compare them), feeding `data` in pieces of `piece(i)` bytes.
+fn events(data: &[u8], piece: impl Fn(usize) -> usize) -> Result<Vec<Event>, String> {
     let mut dec = Decoder::new(TopicFilter::All);
     let mut out = Vec::new();
     let (mut start, mut end, mut calls) = (0usize, 0usize, 0usize);
@@ -19,9 +20,9 @@ fn events(data: &[u8], piece: impl Fn(usize) -> usize) -> Result<Vec<(Event, Vec
             .map_err(|e| e.to_string())?;
         let ev = match step.event {
             Event::Message(mut m) => {
-                let body = data[start + m.body.start..start + m.body.end].to_vec();
-                m.body = 0..0;
-                Some((Event::Message(m), body))
+                assert!(start + m.body.end <= data.len(), "body past the input");
+                m.body = start + m.body.start..start + m.body.end;
+                Some(Event::Message(m))
             }
             Event::NeedMore(_) => {
                 assert!(!eof, "NeedMore at the end of the input");
@@ -29,7 +30,7 @@ fn events(data: &[u8], piece: impl Fn(usize) -> usize) -> Result<Vec<(Event, Vec
                 None
             }
             Event::End => break,
-            e => Some((e, Vec::new())),
+            e => Some(e),
         };
         start += step.consumed;
         out.extend(ev);
@@ -54,7 +55,24 @@ fuzz_target!(|data: &[u8]| {
     let mut r = StreamReader::with_chunk(data, "fuzz", ReadOptions::default().topics, 64);
     let streamed = Ulog::read_from(&mut r, "fuzz");
     match (sliced, streamed) {
-        (Ok(a), Ok(b)) => assert!(a == b, "streamed log differs from the sliced one"),
+        (Ok(a), Ok(b)) => {
+            assert!(a == b, "streamed log differs from the sliced one");
+            // The every-field decode: a column per field, a value per sample, the same from
+            // samples kept in place as from copied ones.
+            let cols = a.columns();
+            for (d, c) in a.datasets.iter().zip(&cols) {
+                assert_eq!(c.len(), d.fields().len(), "columns of {}", d.name);
+                assert!(
+                    c.iter().all(|c| c.len() == d.len()),
+                    "column length of {}",
+                    d.name
+                );
+            }
+            assert!(
+                cols == b.columns(),
+                "streamed columns differ from the sliced ones"
+            );
+        }
         (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
         (a, b) => panic!("slice {:?} but stream {:?}", a.is_ok(), b.is_ok()),
     }

@@ -42,6 +42,7 @@
 //! ```
 #![forbid(unsafe_code)]
 
+mod columns;
 mod decoder;
 mod error;
 #[cfg(feature = "px4-events")]
@@ -55,6 +56,7 @@ pub mod table;
 mod types;
 mod writer;
 
+pub use columns::Column;
 pub use decoder::{
     Damage, DamageKind, DamageReport, DecodeError, Decoder, Event, RawMessage, Step, Subscription,
     TopicFilter,
