@@ -1046,3 +1046,80 @@ fn every_compared_cycle_gets_the_studys_per_cycle_figures() {
         "table has {want:.3}"
     );
 }
+
+/// `run.mcap` holds what the run folder holds, for Foxglove: each trace's positions as a
+/// `foxglove.LocationFix` channel, the cycle and every simulation step, values as in the CSVs.
+#[test]
+fn run_mcap_holds_the_route_the_cycle_and_every_step() {
+    let r = results();
+    let bytes = std::fs::read(r.dir.join("run.mcap")).expect("run.mcap");
+    let mut by_topic: std::collections::BTreeMap<String, Vec<(u64, Value)>> = Default::default();
+    let mut schemas: std::collections::BTreeMap<String, String> = Default::default();
+    for m in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
+        let m = m.expect("a message");
+        let topic = m.channel.topic.clone();
+        if let Some(s) = &m.channel.schema {
+            schemas.insert(topic.clone(), s.name.clone());
+        }
+        let v: Value = serde_json::from_slice(&m.data).expect("JSON");
+        by_topic.entry(topic).or_default().push((m.log_time, v));
+    }
+    // The route: every position of the first trace, in order, on its own clock from 0 s.
+    let trace_csv = std::fs::read_dir(r.dir.join("traces"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+        .min()
+        .expect("a trace");
+    let (names, cols) = columns(&trace_csv);
+    let col = |n: &str| &cols[names.iter().position(|c| c == n).expect(n)];
+    if names.iter().any(|n| n == "lat_deg") {
+        let (t, lat, lon) = (col("time_s"), col("lat_deg"), col("lon_deg"));
+        let fixes: Vec<usize> = (0..t.len()).filter(|&i| lat[i].is_finite()).collect();
+        let route = &by_topic["/route/01"];
+        assert_eq!(schemas["/route/01"], "foxglove.LocationFix");
+        assert_eq!(route.len(), fixes.len());
+        for (k, &i) in fixes.iter().enumerate().step_by(97) {
+            let (ns, v) = &route[k];
+            assert!((*ns as f64 / 1e9 - (t[i] - t[0])).abs() < 1e-6);
+            // The CSV keeps 7 decimals of a degree (1 cm); the MCAP file every digit.
+            assert!((v["latitude"].as_f64().unwrap() - lat[i]).abs() <= 5.1e-8);
+            assert!((v["longitude"].as_f64().unwrap() - lon[i]).abs() <= 5.1e-8);
+        }
+    }
+    // The cycle and the simulation: one message per row of cycle.csv and sim_steps.csv.
+    let (cn, cc) = columns(&r.dir.join("cycle.csv"));
+    let speed = &cc[cn.iter().position(|c| c == "speed_kmh").unwrap()];
+    assert_eq!(by_topic["/cycle/speed"].len(), speed.len());
+    let (sn, sc) = columns(&r.dir.join("sim_steps.csv"));
+    let s = |n: &str| &sc[sn.iter().position(|c| c == n).expect(n)];
+    let battery = &by_topic["/sim/battery"];
+    assert_eq!(battery.len(), s("time_s").len());
+    for name in ["/sim/speed", "/sim/motor", "/sim/energy"] {
+        assert_eq!(by_topic[name].len(), battery.len(), "{name}");
+    }
+    for i in (0..battery.len()).step_by(101) {
+        let v = &battery[i].1;
+        for f in ["current_a", "soc_pct", "terminal_voltage_v"] {
+            let (got, want) = (v[f].as_f64().unwrap(), s(f)[i]);
+            assert!(
+                (got - want).abs() <= 1e-6 * want.abs().max(1.0),
+                "{f} at row {i}"
+            );
+        }
+        let torque = by_topic["/sim/motor"][i].1["torque_nm"].as_f64().unwrap();
+        assert!((torque - s("torque_nm")[i]).abs() <= 1e-6 * torque.abs().max(1.0));
+    }
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
+    let ix = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "drivecycle.run")
+        .expect("the run's metadata");
+    let md = mcap::read::metadata(&bytes, ix).unwrap();
+    let run_json = json(&r.dir, "run.json");
+    assert_eq!(
+        md.metadata["vehicle"],
+        run_json["vehicle"].as_str().unwrap()
+    );
+}

@@ -28,13 +28,15 @@ pub const SIM_REGEN_CSV: &str = "sim_regen.csv";
 pub const SIM_GEARS_CSV: &str = "sim_gears.csv";
 /// Sensitivity to mass and rolling coefficient.
 pub const SWEEP_JSON: &str = "sweep.json";
+/// The route, the cycle and the simulation for Foxglove.
+pub const RUN_MCAP: &str = "run.mcap";
 /// Charts, SVG (and PNG).
 pub const CHARTS_DIR: &str = "charts";
 /// The report.
 pub const REPORT_HTML: &str = "report.html";
 
 /// The files every run writes, whatever its inputs.
-pub const FIXED: [&str; 14] = [
+pub const FIXED: [&str; 15] = [
     RUN_JSON,
     INGEST_JSON,
     CYCLE_CSV,
@@ -48,6 +50,7 @@ pub const FIXED: [&str; 14] = [
     SIM_REGEN_CSV,
     SIM_GEARS_CSV,
     SWEEP_JSON,
+    RUN_MCAP,
     REPORT_HTML,
 ];
 
@@ -72,6 +75,7 @@ pub fn describe(name: &str) -> &'static str {
         SIM_REGEN_CSV => "state of charge and battery energy over time at each regeneration share",
         SIM_GEARS_CSV => "motor torque and power over time in each gear",
         SWEEP_JSON => "sensitivity to vehicle mass and rolling coefficient",
+        RUN_MCAP => "the route, the cycle and the simulation's steps for Foxglove (MCAP)",
         REPORT_HTML => "this report",
         n if n.starts_with("traces/") => "a clean trace (time_s, speed_kmh, lat_deg, lon_deg, …)",
         n if n.starts_with("charts/") => "charts of this report, SVG and PNG",

@@ -87,7 +87,25 @@ pub fn result_files(r: &RunResults) -> anyhow::Result<Vec<OutFile>> {
         file(files::SIM_REGEN_CSV, series_csv(&r.regen_series)?),
         file(files::SIM_GEARS_CSV, series_csv(&r.gear_series)?),
         json(files::SWEEP_JSON, &r.sweeps)?,
+        file(files::RUN_MCAP, run_mcap(r)?),
     ])
+}
+
+/// `run.mcap` ([`crate::mcap::run_bytes`]), with what was run as its metadata.
+fn run_mcap(r: &RunResults) -> anyhow::Result<Vec<u8>> {
+    let i = &r.info;
+    let meta = [
+        ("tool", i.tool.clone()),
+        ("inputs", i.inputs.join("\n")),
+        ("demo", i.demo.to_string()),
+        ("vehicle", i.vehicle.clone()),
+        ("seed", i.seed.to_string()),
+        ("candidates", i.candidates.to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    crate::mcap::run_bytes(&r.traces, &r.cycle, &r.steps, meta)
 }
 
 fn file(path: &str, bytes: Vec<u8>) -> OutFile {

@@ -56,65 +56,137 @@ pub fn cycle_bytes(c: &Cycle) -> anyhow::Result<Vec<u8>> {
     series_bytes(0..c.len(), &|&i| c.time_s[i] - t0, &series)
 }
 
-/// A simulation's steps as MCAP JSON channels that Foxglove plots: speed, motor, battery,
-/// energy.
-pub fn steps_bytes(steps: &[Step]) -> anyhow::Result<Vec<u8>> {
-    series_bytes(
-        steps,
-        &|s: &&Step| s.time_s,
+/// The simulation's channels: topic (under `/` or `/sim/`), schema, fields, values of a step.
+type StepSeries = (
+    &'static str,
+    &'static str,
+    &'static [&'static str],
+    fn(&Step) -> Vec<f64>,
+);
+
+const STEP_SERIES: [StepSeries; 4] = [
+    (
+        "speed",
+        "drivecycle.SimSpeed",
+        &["speed_kmh", "target_speed_kmh", "gear"],
+        |s| vec![s.speed_kmh, s.target_speed_kmh, f64::from(s.gear)],
+    ),
+    (
+        "motor",
+        "drivecycle.SimMotor",
         &[
-            McapSeries {
-                topic: "/speed",
-                schema: "drivecycle.SimSpeed",
-                fields: &["speed_kmh", "target_speed_kmh", "gear"],
-                value: &|s: &&Step| vec![s.speed_kmh, s.target_speed_kmh, f64::from(s.gear)],
-            },
-            McapSeries {
-                topic: "/motor",
-                schema: "drivecycle.SimMotor",
-                fields: &[
-                    "torque_nm",
-                    "motor_speed_rpm",
-                    "motor_power_kw",
-                    "motor_loss_kw",
-                ],
-                value: &|s: &&Step| {
-                    vec![
-                        s.torque_nm,
-                        s.motor_speed_rpm,
-                        s.motor_power_kw,
-                        s.motor_loss_kw,
-                    ]
-                },
-            },
-            McapSeries {
-                topic: "/battery",
-                schema: "drivecycle.SimBattery",
-                fields: &[
-                    "current_a",
-                    "terminal_voltage_v",
-                    "battery_power_kw",
-                    "soc_pct",
-                    "open_circuit_voltage_v",
-                    "cell_temperature_c",
-                ],
-                value: &|s: &&Step| {
-                    vec![
-                        s.current_a,
-                        s.terminal_voltage_v,
-                        s.battery_power_kw,
-                        s.soc_pct,
-                        s.open_circuit_voltage_v,
-                        s.cell_temperature_c,
-                    ]
-                },
-            },
-            McapSeries {
-                topic: "/energy",
-                schema: "drivecycle.SimEnergy",
-                fields: &["energy_out_kwh", "energy_regen_kwh"],
-                value: &|s: &&Step| vec![s.energy_out_kwh, s.energy_regen_kwh],
-            },
+            "torque_nm",
+            "motor_speed_rpm",
+            "motor_power_kw",
+            "motor_loss_kw",
         ],
-    )
+        |s| {
+            vec![
+                s.torque_nm,
+                s.motor_speed_rpm,
+                s.motor_power_kw,
+                s.motor_loss_kw,
+            ]
+        },
+    ),
+    (
+        "battery",
+        "drivecycle.SimBattery",
+        &[
+            "current_a",
+            "terminal_voltage_v",
+            "battery_power_kw",
+            "soc_pct",
+            "open_circuit_voltage_v",
+            "cell_temperature_c",
+        ],
+        |s| {
+            vec![
+                s.current_a,
+                s.terminal_voltage_v,
+                s.battery_power_kw,
+                s.soc_pct,
+                s.open_circuit_voltage_v,
+                s.cell_temperature_c,
+            ]
+        },
+    ),
+    (
+        "energy",
+        "drivecycle.SimEnergy",
+        &["energy_out_kwh", "energy_regen_kwh"],
+        |s| vec![s.energy_out_kwh, s.energy_regen_kwh],
+    ),
+];
+
+/// A simulation's steps as MCAP JSON channels that Foxglove plots: `/speed`, `/motor`,
+/// `/battery`, `/energy`.
+pub fn steps_bytes(steps: &[Step]) -> anyhow::Result<Vec<u8>> {
+    let mut w = drivecycle_ingest::SeriesWriter::new(std::io::Cursor::new(Vec::new()), None)?;
+    write_steps(&mut w, "/", steps, 0.0)?;
+    Ok(w.finish()?.into_inner())
+}
+
+/// The steps on channels `PREFIX` + speed, motor, battery, energy, at their time less `t0`.
+fn write_steps<W: std::io::Write + std::io::Seek>(
+    w: &mut drivecycle_ingest::SeriesWriter<W>,
+    prefix: &str,
+    steps: &[Step],
+    t0: f64,
+) -> anyhow::Result<()> {
+    let ids = STEP_SERIES
+        .iter()
+        .map(|s| w.add_series(&format!("{prefix}{}", s.0), s.1, s.2))
+        .collect::<Result<Vec<_>, _>>()?;
+    for st in steps {
+        for (s, id) in STEP_SERIES.iter().zip(&ids) {
+            w.write(*id, st.time_s - t0, &(s.3)(st))?;
+        }
+    }
+    Ok(())
+}
+
+/// A whole run as one MCAP file for Foxglove (`run.mcap`): each trace's positions as
+/// `/route/NN` (`foxglove.LocationFix`, the Map panel's input, on the trace's own clock from
+/// 0 s), the built cycle as `/cycle/speed` and the forward simulation on it as `/sim/speed`,
+/// `/sim/motor`, `/sim/battery`, `/sim/energy` (on the cycle's clock), and what was run as a
+/// `drivecycle.run` metadata record.
+pub fn run_bytes(
+    traces: &[drivecycle_trace::Trace],
+    cycle: &drivecycle_trace::Trace,
+    steps: &[Step],
+    metadata: std::collections::BTreeMap<String, String>,
+) -> anyhow::Result<Vec<u8>> {
+    let mut w = drivecycle_ingest::SeriesWriter::new(std::io::Cursor::new(Vec::new()), None)?;
+    w.metadata("drivecycle.run", metadata)?;
+    for (k, t) in traces.iter().enumerate() {
+        let Some(t0) = t.points.first().map(|p| p.time_s) else {
+            continue;
+        };
+        if !t.points.iter().any(|p| p.position().is_some()) {
+            continue;
+        }
+        let id = w.add_location(&format!("/route/{:02}", k + 1))?;
+        for p in &t.points {
+            if let Some((lat, lon)) = p.position() {
+                w.write_location(id, p.time_s - t0, lat, lon, p.alt_m, Some(p.speed_mps))?;
+            }
+        }
+    }
+    // MCAP log times cannot be negative: a cycle that starts before 0 s is shifted to 0.
+    let c0 = cycle.points.first().map_or(0.0, |p| p.time_s).min(0.0);
+    let speed = w.add_series(
+        "/cycle/speed",
+        "drivecycle.CycleSpeed",
+        &["speed_kmh", "speed_mps"],
+    )?;
+    for p in &cycle.points {
+        w.write(
+            speed,
+            p.time_s - c0,
+            &[p.speed_mps * KMH_PER_MPS, p.speed_mps],
+        )?;
+    }
+    write_steps(&mut w, "/sim/", steps, c0)?;
+    Ok(w.finish()?.into_inner())
 }
