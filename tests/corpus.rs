@@ -165,76 +165,32 @@ const NO_DRIVE: &[(&str, &str)] = &[
 /// miss, and says which of these meet their targets now.
 const KNOWN_MISSES: &[(&str, &str)] = &[
     (
-        "reference/qstarz_bl-1000.gpx",
-        "walking pace at 1–5 s: fill ramps fall between grid points",
-    ),
-    (
         "reference/skytraq-2.gpx",
-        "a 127 m track with a 5 s gap at walking pace",
-    ),
-    (
-        "reference/skytraq-realdata.gpx",
-        "1–10 s fixes at walking pace: resampling",
-    ),
-    (
-        "reference/skytraq.gpx",
-        "1–10 s fixes at walking pace: resampling",
+        "the receiver reads 0–1 km/h while the positions creep 127 m in 5 min (drift or a slow walk)",
     ),
     (
         "reference/track/dg100.gpx",
-        "3 of 12 segments 0.6–0.9 % short: stops in 3–5 s gaps",
+        "3 of 13 segments 0.6–1.0 % short: the receiver speed under the chords",
     ),
     (
         "reference/track/garmin_xt_atrk.gpx",
-        "irregular 3–21 s fixes: fill ramps between grid points",
+        "irregular 2–21 s fixes with speeds from positions: central differences 1–4 % off the chords",
     ),
     (
         "reference/track/garmin_xt_strk.gpx",
-        "irregular 3–21 s fixes: fill ramps between grid points",
+        "irregular 2–21 s fixes with speeds from positions: central differences 1–4 % off the chords",
     ),
     (
         "reference/track/kalman_prefilter_edge_out.gpx",
-        "a 114 m filtered track: resampling",
+        "a 114 m filtered track, speeds from positions: 8 % short",
     ),
     (
         "reference/track/lezyne_super_gps-garmin_fit-sample-bad-endian.gpx",
-        "receiver speed 2–6 % under; --distance-true leaves 0.9 %",
-    ),
-    (
-        "reference/track/mtk_logger_bt-qt1000xt.csv",
-        "short segments at walking pace: resampling",
-    ),
-    (
-        "reference/track/mtk_logger_m241_multiple_tracks.gpx",
-        "5 s fixes (all gaps) with the receiver up to 28 % under the chords",
+        "receiver speed 2–6 % under the chords (with --distance-true 0.9 % is left)",
     ),
     (
         "reference/track/simint.csv",
-        "0.5 s fixes stepped over by the 1 s grid",
-    ),
-    (
-        "reference/gdb-sample.gpx",
-        "a gap whose distance needs a plateau above 1.1 × the fixes' peak",
-    ),
-    (
-        "reference/track/fit-sample.gpx",
-        "a gap whose distance needs a plateau above 1.1 × the fixes' peak",
-    ),
-    (
-        "reference/track/garmin-forerunner-10-output.gpx",
-        "a gap whose distance needs a plateau above 1.1 × the fixes' peak",
-    ),
-    (
-        "reference/track/kalman_seen_track.gpx",
-        "a gap whose distance needs a plateau above 1.1 × the fixes' peak",
-    ),
-    (
-        "reference/track/mtk_logger_gp245.gpx",
-        "receiver at 0–1 km/h while the fixes move: fills above its peak",
-    ),
-    (
-        "reference/track/trackfilter-sdistance.gpx",
-        "a gap whose distance needs a plateau above 1.1 × the fixes' peak",
+        "0.5 s fixes whose receiver speed integrates 9 % under their chords",
     ),
     (
         "reference/track/nmea+ms.txt",
@@ -370,6 +326,48 @@ fn ingest_json(dir: &Path, input: &Path, out: &str, extra: &[&str]) -> serde_jso
     })
 }
 
+/// IUGG mean Earth radius R₁, m.
+const EARTH_RADIUS_M: f64 = 6_371_008.8;
+
+/// The highest speed between consecutive fixes of one segment of a `--no-resample` trace CSV,
+/// from their positions (haversine) and times, km/h.
+fn chord_peak_kmh(csv: &str) -> f64 {
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name);
+    let (Some(t), Some(seg), Some(lat), Some(lon)) = (
+        col("time_s"),
+        col("segment"),
+        col("lat_deg"),
+        col("lon_deg"),
+    ) else {
+        return 0.0;
+    };
+    let mut prev: Option<(f64, &str, f64, f64)> = None;
+    let mut peak: f64 = 0.0;
+    for l in lines {
+        let c: Vec<&str> = l.split(',').collect();
+        let num = |i: usize| c.get(i).and_then(|x| x.parse::<f64>().ok());
+        let (Some(ti), Some(la), Some(lo)) = (num(t), num(lat), num(lon)) else {
+            prev = None;
+            continue;
+        };
+        let s = c.get(seg).copied().unwrap_or("");
+        if let Some((t0, s0, la0, lo0)) = prev {
+            if s0 == s && ti > t0 {
+                let (p1, p2) = (la0.to_radians(), la.to_radians());
+                let dl = (lo - lo0).to_radians();
+                let h = ((p2 - p1) / 2.0).sin().powi(2)
+                    + p1.cos() * p2.cos() * (dl / 2.0).sin().powi(2);
+                let d = 2.0 * EARTH_RADIUS_M * h.sqrt().min(1.0).asin();
+                peak = peak.max(d / (ti - t0) * 3.6);
+            }
+        }
+        prev = Some((ti, s, la, lo));
+    }
+    peak
+}
+
 fn check_file(corpus: &Path, rel: &str, work: &Path, k: usize) -> FileResult {
     let input = corpus.join(rel);
     let mut r = FileResult {
@@ -385,15 +383,19 @@ fn check_file(corpus: &Path, rel: &str, work: &Path, k: usize) -> FileResult {
     raw_args.extend(extra);
     let raw = ingest_json(&dir, &input, "raw.csv", &raw_args);
     let written = main["written"].as_array().cloned().unwrap_or_default();
+    // The fixes' peak: their own speed (the receiver's where it reports one), or the speed
+    // between two consecutive kept fixes from their positions (haversine over the time).
     let raw_peak: BTreeMap<String, f64> = raw["written"]
         .as_array()
         .into_iter()
         .flatten()
         .filter_map(|w| {
-            Some((
-                w["part"].as_str()?.to_string(),
-                w["max_speed_kmh"].as_f64()?,
-            ))
+            let own = w["max_speed_kmh"].as_f64()?;
+            let chords = w["output"]
+                .as_str()
+                .and_then(|p| std::fs::read_to_string(dir.join(p)).ok())
+                .map_or(0.0, |csv| chord_peak_kmh(&csv));
+            Some((w["part"].as_str()?.to_string(), own.max(chords)))
         })
         .collect();
     for w in &written {
@@ -593,7 +595,8 @@ fn every_corpus_file_gives_a_trace_or_a_reason_and_meets_the_targets() {
         println!("miss: {}: {}", r.rel, r.misses.join("; "));
     }
     // Every miss is a known one, by name; the list shrinks as they are fixed. Before the
-    // windowed distance-true speed 69 files missed (79 before the whole-segment grid and the
+    // distance-keeping grid and the fixes' peak taken from their chords too 24 files missed;
+    // before the windowed distance-true speed 69 (79 before the whole-segment grid and the
     // distance-covering stops).
     let known = |rel: &str| KNOWN_MISSES.iter().any(|(f, _)| *f == rel);
     let unknown: Vec<&&FileResult> = missed.iter().filter(|r| !known(&r.rel)).collect();

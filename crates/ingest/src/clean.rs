@@ -349,6 +349,11 @@ pub struct CleanReport {
     /// instead (counted in `speed_from_positions` too). Mostly a receiver reading near 0 while
     /// the positions scatter.
     pub speed_scale_out_of_bounds: usize,
+    /// Kept fixes whose receiver speed was scaled to the chords between the fixes around them
+    /// (distance-true speed; 0 when it is off).
+    pub speed_scaled_to_chords: usize,
+    /// The largest of those scales, % (negative: speed scaled down).
+    pub speed_scale_max_pct: f64,
     /// Resampled samples whose speed the cleaner capped: inside a gap fill whose plateau, at
     /// the everyday ramp rate, would pass 1.1 × the fastest speed the fixes around it show, and
     /// is held within that by steeper ramps (`capped_gaps` says which bound held it).
@@ -855,33 +860,237 @@ fn classify(mut iv: Interval, va: f64, vb: f64, step_before: bool, o: &CleanOpti
     iv
 }
 
-/// Speed inside an interval at `u` ∈ (0, 1) of the way.
-fn fill_speed(iv: &Interval, va: f64, vb: f64, u: f64) -> f64 {
-    let since = u * iv.dt;
-    let until = (1.0 - u) * iv.dt;
+/// The speed profile inside an interval from `ta` to `tb` (trace time), as the vertices of a
+/// piecewise-linear function: the straight line between the end speeds, the ramps of a stop,
+/// or the ramps to and from a fill's plateau. A vertical step (a stop with no room to ramp)
+/// is two vertices at one time.
+fn profile(iv: &Interval, va: f64, vb: f64, ta: f64, tb: f64) -> ([(f64, f64); 4], usize) {
+    let corners = |t1: f64, t2: f64, v: f64| {
+        let m1 = (ta + t1).min(tb);
+        let m2 = (tb - t2).clamp(m1, tb);
+        ([(ta, va), (m1, v), (m2, v), (tb, vb)], 4)
+    };
     match (iv.kind, iv.plateau) {
         (GapKind::Idle, _) => {
             let a = iv.ramp_mps2;
-            if a.is_finite() && since < va / a {
-                va - a * since
-            } else if a.is_finite() && until < vb / a {
-                vb - a * until
+            if a.is_finite() && a > 0.0 {
+                corners(va / a, vb / a, 0.0)
             } else {
-                0.0
+                corners(0.0, 0.0, 0.0)
             }
         }
-        (_, Some((v, a))) => {
-            let (t1, t2) = ((v - va).abs() / a, (v - vb).abs() / a);
-            if since < t1 {
-                va + (v - va).signum() * a * since
-            } else if until < t2 {
-                vb + (v - vb).signum() * a * until
-            } else {
-                v
-            }
-            .max(0.0)
+        (_, Some((v, a))) => corners((v - va).abs() / a, (v - vb).abs() / a, v),
+        _ => ([(ta, va), (tb, vb), (tb, vb), (tb, vb)], 2),
+    }
+}
+
+/// One resampled sample not yet final: its value waits for the grid step after it.
+#[derive(Clone, Copy)]
+struct GridSample {
+    p: TracePoint,
+    /// Its share of the residual of the grid step before it, m.
+    share_before_m: f64,
+    /// Time of the sample before it (its own time for a segment's first sample), s.
+    t_before_s: f64,
+    /// Highest profile speed over the step before it, m/s.
+    peak_before_mps: f64,
+}
+
+/// Resampling that keeps the distance. Sampling the speed profile at the grid times alone
+/// loses whatever happens between them (a ramp shorter than a step, two 0.5 s fixes inside a
+/// 1 s step), so the trace's trapezoid would not integrate to the profile's distance. Each
+/// grid step's residual (the profile's integral over it less the trapezoid of its end samples)
+/// is shared between its two end samples (a deficit in proportion to their speeds, a surplus
+/// in proportion to their distance below the step's peak), each share divided by that sample's trapezoid weight (half the time from the
+/// sample before it to the one after); the trapezoid of the samples then integrates exactly to
+/// the profile. A step inside one straight piece of
+/// the profile has no residual, so samples on fixes with straight interpolation between them
+/// keep the fixes' speeds exactly. A sample is kept within [0, the highest profile speed on
+/// either side of it]; what that clips is carried on to the next sample.
+struct Grid {
+    step_s: f64,
+    /// Trace time of the segment's first fix, where its grid starts, s.
+    t0_s: f64,
+    /// Next grid index.
+    next_k: i64,
+    /// How far the profile has been integrated: time and speed there.
+    cur_t_s: f64,
+    cur_v_mps: f64,
+    /// The profile's integral from the pending sample to `cur_t_s`, m.
+    acc_m: f64,
+    /// Highest profile speed since the pending sample, m/s.
+    peak_mps: f64,
+    pending: Option<GridSample>,
+    /// Distance clipped from earlier samples, to be given to the next, m.
+    carry_m: f64,
+}
+
+/// The fixes and fill around the grid points of one interval.
+struct GridContext<'a> {
+    a: &'a Fix,
+    b: &'a Fix,
+    ta: f64,
+    tb: f64,
+    va: f64,
+    vb: f64,
+    capped: bool,
+    segment: u32,
+}
+
+impl Grid {
+    fn new(step_s: f64, t0_s: f64) -> Self {
+        Grid {
+            step_s,
+            t0_s,
+            next_k: 0,
+            cur_t_s: t0_s,
+            cur_v_mps: 0.0,
+            acc_m: 0.0,
+            peak_mps: 0.0,
+            pending: None,
+            carry_m: 0.0,
         }
-        _ => lerp(va, vb, u).max(0.0),
+    }
+
+    fn integrate_to(&mut self, t: f64, v: f64) {
+        if self.pending.is_some() {
+            self.acc_m += (t - self.cur_t_s) * 0.5 * (self.cur_v_mps + v);
+            self.peak_mps = self.peak_mps.max(v);
+        }
+        self.cur_t_s = t;
+        self.cur_v_mps = v;
+    }
+
+    /// The profile through these vertices (the first at the current point); grid samples
+    /// that become final go to `out`. Returns the number of samples strictly inside the
+    /// interval (for the capped count).
+    fn feed(
+        &mut self,
+        verts: &[(f64, f64)],
+        cx: &GridContext<'_>,
+        out: &mut Vec<TracePoint>,
+    ) -> usize {
+        let mut inside = 0;
+        if let Some(&(t, v)) = verts.first() {
+            if self.pending.is_none() && self.next_k == 0 {
+                self.cur_t_s = t;
+                self.cur_v_mps = v;
+            }
+        }
+        for w in verts.windows(2) {
+            let ((s0, p0), (s1, p1)) = (w[0], w[1]);
+            loop {
+                let tg = self.t0_s + self.next_k as f64 * self.step_s;
+                if tg > s1 + T_EPS {
+                    self.integrate_to(s1, p1);
+                    break;
+                }
+                // On a fix the sample takes the fix's own speed (a stop's vertical step may
+                // sit on the same instant).
+                let (at_a, at_b) = ((tg - cx.ta).abs() <= T_EPS, (tg - cx.tb).abs() <= T_EPS);
+                let v = if at_a {
+                    cx.va
+                } else if at_b {
+                    cx.vb
+                } else if s1 <= s0 {
+                    p1
+                } else {
+                    lerp(p0, p1, ((tg - s0) / (s1 - s0)).clamp(0.0, 1.0))
+                };
+                self.integrate_to(tg.max(self.cur_t_s), v);
+                let p = if at_a {
+                    point_at_fix(cx.a, v, tg, cx.segment)
+                } else if at_b {
+                    point_at_fix(cx.b, v, tg, cx.segment)
+                } else {
+                    inside += usize::from(cx.capped);
+                    let u = ((tg - cx.ta) / (cx.tb - cx.ta)).clamp(0.0, 1.0);
+                    let filled = (tg - cx.ta).min(cx.tb - tg) > 0.5 * self.step_s + T_EPS;
+                    point_between(cx.a, cx.b, u, tg, v, filled, cx.segment)
+                };
+                self.hit(p, out);
+                self.next_k += 1;
+            }
+        }
+        inside
+    }
+
+    /// A grid sample at the current point: the pending one before it becomes final.
+    fn hit(&mut self, p: TracePoint, out: &mut Vec<TracePoint>) {
+        let v = p.speed_mps;
+        let next = match self.pending.take() {
+            Some(q) => {
+                let r = self.acc_m - (p.time_s - q.p.time_s) * 0.5 * (q.p.speed_mps + v);
+                // Each end takes the residual in proportion to its room: a deficit (the
+                // profile dips below the chord: a ramp to a stop inside the step) to its speed,
+                // so neither goes below 0; a surplus (a ramp to a plateau inside the step) to
+                // its distance from the step's peak, so neither passes it.
+                let (room_q, room_p) = if r < 0.0 {
+                    (q.p.speed_mps, v)
+                } else {
+                    (self.peak_mps - q.p.speed_mps, self.peak_mps - v)
+                };
+                let share = if room_q + room_p > 0.0 {
+                    room_q / (room_q + room_p)
+                } else {
+                    0.5
+                };
+                let (to_q, to_p) = (r * share, r * (1.0 - share));
+                out.push(self.finalize(q, to_q, p.time_s, self.peak_mps));
+                GridSample {
+                    p,
+                    share_before_m: to_p,
+                    t_before_s: q.p.time_s,
+                    peak_before_mps: self.peak_mps,
+                }
+            }
+            None => GridSample {
+                p,
+                share_before_m: 0.0,
+                t_before_s: p.time_s,
+                peak_before_mps: v,
+            },
+        };
+        self.pending = Some(next);
+        self.acc_m = 0.0;
+        self.peak_mps = v;
+    }
+
+    /// Sample `q` with its share of the step after it (whose end is at `t_after_s`): its
+    /// speed takes both shares and the carry over its trapezoid weight.
+    fn finalize(
+        &mut self,
+        q: GridSample,
+        share_after_m: f64,
+        t_after_s: f64,
+        peak_after: f64,
+    ) -> TracePoint {
+        let weight_s = 0.5 * (t_after_s - q.t_before_s);
+        let mut p = q.p;
+        let extra = q.share_before_m + share_after_m + self.carry_m;
+        if weight_s > 0.0 && extra != 0.0 {
+            let raw = q.p.speed_mps + extra / weight_s;
+            let v = raw.clamp(0.0, q.peak_before_mps.max(peak_after).max(q.p.speed_mps));
+            self.carry_m = (raw - v) * weight_s;
+            p.speed_mps = v;
+        }
+        p
+    }
+
+    /// The segment ends on the current point: a last sample there if it is off the grid,
+    /// then every pending sample is final.
+    fn finish(&mut self, last: TracePoint, out: &mut Vec<TracePoint>) {
+        let on_grid = self
+            .pending
+            .is_some_and(|q| (q.p.time_s - last.time_s).abs() <= T_EPS);
+        if !on_grid {
+            self.hit(last, out);
+        }
+        if let Some(q) = self.pending.take() {
+            let t = q.p.time_s;
+            out.push(self.finalize(q, 0.0, t, q.peak_before_mps));
+        }
+        self.carry_m = 0.0;
     }
 }
 
@@ -973,6 +1182,9 @@ struct Node {
     scale_out_of_bounds: bool,
     /// The distance-true scale has been applied (or does not apply).
     scaled: bool,
+    /// Its speed is the receiver's scaled towards the chords (by this factor, else 1).
+    rescaled: bool,
+    scale: f64,
 }
 
 /// Bounds of the factor that scales the receiver's speed to the chords between fixes. A
@@ -1134,10 +1346,8 @@ impl Smoother {
 /// The segment being written.
 struct OpenSegment {
     report: SegmentReport,
-    /// Trace time of the segment's first fix, where its grid starts, s.
-    grid_t0_s: f64,
-    /// Next grid index to emit.
-    next_k: i64,
+    /// The resampling grid (counted from the segment's first fix); `None` without resampling.
+    grid: Option<Grid>,
     last_point: Option<TracePoint>,
 }
 
@@ -1177,6 +1387,8 @@ pub struct Cleaner<S: TraceSink> {
     from_pos: usize,
     rx_rejected: usize,
     scale_oob: usize,
+    rescaled: usize,
+    rescale_max_pct: f64,
     speeds_capped: usize,
     capped_gaps: CappedGaps,
     samples: usize,
@@ -1223,6 +1435,8 @@ impl<S: TraceSink> Cleaner<S> {
             from_pos: 0,
             rx_rejected: 0,
             scale_oob: 0,
+            rescaled: 0,
+            rescale_max_pct: 0.0,
             speeds_capped: 0,
             capped_gaps: CappedGaps::default(),
             samples: 0,
@@ -1249,6 +1463,11 @@ impl<S: TraceSink> Cleaner<S> {
     pub fn distance_true_speed(mut self, on: bool) -> Self {
         self.distance_true = on;
         self
+    }
+
+    /// Is the receiver's speed scaled towards the chords ([`Cleaner::distance_true_speed`]).
+    fn scaling(&self) -> bool {
+        self.distance_true
     }
 
     /// UTC of the trace's `time_s = 0` as Unix seconds, once known (the first kept segment's
@@ -1293,6 +1512,8 @@ impl<S: TraceSink> Cleaner<S> {
             from_receiver: false,
             receiver_rejected: false,
             scale_out_of_bounds: false,
+            rescaled: false,
+            scale: 1.0,
             scaled: false,
         });
         // Nodes: [.., i−1, i, i+1]: node i's speed is decided now (back and forward intervals
@@ -1302,7 +1523,7 @@ impl<S: TraceSink> Cleaner<S> {
             self.decide_speed(n - 2);
         }
         // The distance-true scale looks `SCALE_WINDOW` intervals ahead of the fix it scales.
-        let ahead = if self.distance_true { SCALE_WINDOW } else { 0 };
+        let ahead = if self.scaling() { SCALE_WINDOW } else { 0 };
         if n >= 3 + ahead {
             self.decide_interval();
         }
@@ -1326,7 +1547,7 @@ impl<S: TraceSink> Cleaner<S> {
             .and_then(|j| self.raw.get(j).copied());
         let from_positions = speed_from_positions(back, fwd);
         let o = &self.o;
-        let distance_true = self.distance_true;
+        let scaling = self.scaling();
         let Some(node) = self.nodes.get_mut(i) else {
             return;
         };
@@ -1343,7 +1564,7 @@ impl<S: TraceSink> Cleaner<S> {
             (None, p) => node.speed_mps = p.map_or(0.0, |(p, _)| p),
         }
         node.base_mps = node.speed_mps;
-        node.scaled = !node.from_receiver || !distance_true;
+        node.scaled = !node.from_receiver || !scaling;
     }
 
     /// Interval `j`'s chord and the trapezoid of its ends' unscaled speeds, m, when it counts
@@ -1424,6 +1645,8 @@ impl<S: TraceSink> Cleaner<S> {
         let scale = chord_m / integral_m;
         if (SCALE_MIN..=SCALE_MAX).contains(&scale) {
             node.speed_mps = node.base_mps * scale;
+            node.rescaled = true;
+            node.scale = scale;
         } else if let Some((p, _)) = from_positions {
             node.speed_mps = p;
             node.from_receiver = false;
@@ -1436,7 +1659,7 @@ impl<S: TraceSink> Cleaner<S> {
         self.scale_node(0);
         self.scale_node(1);
         // The interval leaves the window: its terms stay behind for the scales still to come.
-        if self.distance_true {
+        if self.scaling() {
             if !self.same_run(0) {
                 self.behind.clear();
             } else if let Some(t) = self.scale_terms(0) {
@@ -1511,8 +1734,7 @@ impl<S: TraceSink> Cleaner<S> {
                 distance_m: 0.0,
                 path_length_m: 0.0,
             },
-            grid_t0_s: ts,
-            next_k: 0,
+            grid: self.o.step_s.map(|step| Grid::new(step, ts)),
             last_point: None,
         });
         // The buffered fixes' intervals: the next fix is the following buffered one, or the
@@ -1583,6 +1805,13 @@ impl<S: TraceSink> Cleaner<S> {
         if n.scale_out_of_bounds {
             self.scale_oob += 1;
         }
+        if n.rescaled {
+            self.rescaled += 1;
+            let pct = (n.scale - 1.0) * 100.0;
+            if pct.abs() > self.rescale_max_pct.abs() {
+                self.rescale_max_pct = pct;
+            }
+        }
         let seg = self.segments.len() as u32;
         let ta = n.f.time_s - t0;
         let mut pts = std::mem::take(&mut self.scratch);
@@ -1598,64 +1827,53 @@ impl<S: TraceSink> Cleaner<S> {
                 open.report.path_length_m += iv.d;
             }
             let tb = b.f.time_s - t0;
-            match self.o.step_s {
+            let grid = self.open.as_mut().and_then(|s| s.grid.as_mut());
+            match grid {
                 None => {
                     if self.open.as_ref().is_some_and(|s| s.last_point.is_none()) {
                         pts.push(point_at_fix(&n.f, n.speed_mps, ta, seg));
                     }
                     pts.push(point_at_fix(&b.f, b.speed_mps, tb, seg));
                 }
-                Some(step) => {
-                    let (g0, mut k) = self
-                        .open
-                        .as_ref()
-                        .map_or((0.0, 0), |s| (s.grid_t0_s, s.next_k));
-                    loop {
-                        let t = g0 + k as f64 * step;
-                        if t >= tb - T_EPS {
-                            break;
-                        }
-                        if t <= ta + T_EPS {
-                            pts.push(point_at_fix(&n.f, n.speed_mps, t, seg));
-                        } else {
-                            let u = ((t - ta) / (tb - ta)).clamp(0.0, 1.0);
-                            let v = fill_speed(&iv, n.speed_mps, b.speed_mps, u);
-                            let filled = (t - ta).min(tb - t) > 0.5 * step + T_EPS;
-                            self.speeds_capped += usize::from(iv.capped.is_some());
-                            pts.push(point_between(&n.f, &b.f, u, t, v, filled, seg));
-                        }
-                        k += 1;
-                    }
-                    if let Some(s) = self.open.as_mut() {
-                        s.next_k = k;
-                    }
+                Some(grid) => {
+                    let (verts, len) = profile(&iv, n.speed_mps, b.speed_mps, ta, tb);
+                    let cx = GridContext {
+                        a: &n.f,
+                        b: &b.f,
+                        ta,
+                        tb,
+                        va: n.speed_mps,
+                        vb: b.speed_mps,
+                        capped: iv.capped.is_some(),
+                        segment: seg,
+                    };
+                    self.speeds_capped += grid.feed(&verts[..len], &cx, &mut pts);
                 }
             }
         } else {
-            match self.o.step_s {
+            let grid = self.open.as_mut().and_then(|s| s.grid.as_mut());
+            match grid {
                 None => {
                     if self.open.as_ref().is_some_and(|s| s.last_point.is_none()) {
                         pts.push(point_at_fix(&n.f, n.speed_mps, ta, seg));
                     }
                 }
-                Some(step) => {
-                    let (g0, mut k) = self
-                        .open
-                        .as_ref()
-                        .map_or((0.0, 0), |s| (s.grid_t0_s, s.next_k));
-                    while g0 + (k as f64 * step) <= ta + T_EPS {
-                        pts.push(point_at_fix(&n.f, n.speed_mps, g0 + k as f64 * step, seg));
-                        k += 1;
-                    }
+                Some(grid) => {
                     // The segment ends on its last fix, off the grid if need be (a last step
-                    // shorter than `step_s`), so the trace covers it to its end. Grid points
-                    // 0..k are written.
-                    if k == 0 || g0 + (k - 1) as f64 * step < ta - T_EPS {
-                        pts.push(point_at_fix(&n.f, n.speed_mps, ta, seg));
-                    }
-                    if let Some(s) = self.open.as_mut() {
-                        s.next_k = k;
-                    }
+                    // shorter than `step_s`), so the trace covers it to its end.
+                    let cx = GridContext {
+                        a: &n.f,
+                        b: &n.f,
+                        ta,
+                        tb: ta,
+                        va: n.speed_mps,
+                        vb: n.speed_mps,
+                        capped: false,
+                        segment: seg,
+                    };
+                    let at = [(ta, n.speed_mps)];
+                    grid.feed(&at, &cx, &mut pts);
+                    grid.finish(point_at_fix(&n.f, n.speed_mps, ta, seg), &mut pts);
                 }
             }
         }
@@ -1799,6 +2017,8 @@ impl<S: TraceSink> Cleaner<S> {
             speed_from_positions: self.from_pos,
             speed_from_receiver_rejected: self.rx_rejected,
             speed_scale_out_of_bounds: self.scale_oob,
+            speed_scaled_to_chords: self.rescaled,
+            speed_scale_max_pct: self.rescale_max_pct,
             speeds_capped: self.speeds_capped,
             capped_gaps: std::mem::take(&mut self.capped_gaps),
             median_fix_interval_s: median_dt,
@@ -2062,7 +2282,20 @@ mod tests {
             assert_eq!(v(t as f64).speed_mps, 0.0, "idle at {t}");
             assert!(v(t as f64).filled);
         }
-        assert_eq!(v(2.0).speed_mps, 2.0);
+        // The stop's ramp from 2 m/s covers the 1 m to the next fix in 0.5 s (a = (2² + 2²) /
+        // (2 × 1 m) = 4 m/s² down and up again): the step 2 → 3 s holds 0.5 m, where its
+        // trapezoid of 2 and 0 m/s would hold 1 m. The 0.5 m deficit goes to the sample at 2 s
+        // (the one at 3 s is 0), over its trapezoid weight of 1 s: 2 − 0.5 = 1.5 m/s.
+        assert!(
+            (v(2.0).speed_mps - 1.5).abs() < 1e-6,
+            "{}",
+            v(2.0).speed_mps
+        );
+        assert!(
+            (v(12.0).speed_mps - 1.5).abs() < 1e-6,
+            "{}",
+            v(12.0).speed_mps
+        );
         assert!(!v(2.0).filled);
         for t in 15..19 {
             // 50 m in 5 s at 10 m/s at both ends: the distance-matched fill is flat (to the

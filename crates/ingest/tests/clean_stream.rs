@@ -68,7 +68,8 @@ fn samples_leave_within_a_few_fixes_and_memory_stays_flat() {
     }
     let rep = c.finish().unwrap();
     let after = vm_hwm_kb();
-    assert!(worst_lag <= 5, "samples held back: {worst_lag}");
+    // A resampled sample also waits for the grid step after it.
+    assert!(worst_lag <= 5 + 1, "samples held back: {worst_lag}");
     assert_eq!(emitted.get(), N);
     assert_eq!((rep.samples, rep.fixes_kept), (N, N));
     // 3750 laps of 600 m (59 s at 10 m/s, two 1 s ramps of 5 m, the stop), less the last
@@ -152,8 +153,17 @@ fn a_gap_fill_ramps_to_a_plateau_no_faster_than_the_fixes_support() {
     assert_eq!(rep.gaps.interpolated.count, 1);
     let peak = tr.points.iter().fold(0.0f64, |m, p| m.max(p.speed_mps));
     assert!((peak - 10.155).abs() < 0.001, "peak {peak}");
-    // On the ramp at 1.5 m/s²: 1 s into the gap, 8 + 1.5 = 9.5 m/s.
-    assert!((tr.points[2].speed_mps - 9.5).abs() < 1e-6);
+    // On the ramp at 1.5 m/s²: 1 s into the gap the profile is at 8 + 1.5 = 9.5 m/s, and it
+    // reaches the plateau 10.1548 m/s at 1 + 2.1548 / 1.5 = 2.4365 s, inside the next grid
+    // step. That step holds 0.4365 × (9.5 + 10.1548) / 2 + 0.5635 × 10.1548 = 10.0119 m where
+    // the trapezoid of its ends gives (9.5 + 10.1548) / 2 = 9.8274 m; the sample at 3 s is on
+    // the plateau (no room above it), so the sample at 2 s takes the 0.1845 m over its 1 s
+    // weight: 9.6845 m/s, and the trace covers the profile's distance.
+    assert!(
+        (tr.points[2].speed_mps - 9.6845).abs() < 1e-4,
+        "{}",
+        tr.points[2].speed_mps
+    );
     assert!((tr.distance_m() - 216.0).abs() < 0.5, "{}", tr.distance_m());
 
     // 30 m in 3 s between fixes whose receiver reads 0 m/s: from standstill to standstill,
