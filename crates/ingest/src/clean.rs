@@ -401,7 +401,29 @@ enum Reject {
     Receiver,
 }
 
+/// WGS-84 semi-major axis, m, and first eccentricity squared.
+const WGS84_A_M: f64 = 6_378_137.0;
+const WGS84_E2: f64 = 6.694_379_990_141_3e-3;
+/// Fixes closer than this in latitude and longitude, degrees (about 1 km), are measured on the
+/// ellipsoid's local tangent plane; farther ones with Karney's geodesic.
+const LOCAL_SPAN_DEG: f64 = 0.01;
+
+/// Geodesic distance between two fixes on the WGS-84 ellipsoid, m. Consecutive fixes are
+/// metres apart, where the ellipsoid's tangent plane at their mid-latitude (meridional radius
+/// M, prime-vertical radius N) gives the geodesic to within 1e-6 of its length (the unit test
+/// checks it against Karney's) at a fiftieth of the cost; the ingest of 20 M fixes makes two
+/// of these a fix.
 fn dist_m(a: &Fix, b: &Fix) -> f64 {
+    let (dlat, dlon) = (b.lat_deg - a.lat_deg, b.lon_deg - a.lon_deg);
+    if dlat.abs() < LOCAL_SPAN_DEG && dlon.abs() < LOCAL_SPAN_DEG {
+        let phi = (0.5 * (a.lat_deg + b.lat_deg)).to_radians();
+        let (sin, cos) = phi.sin_cos();
+        let w2 = 1.0 - WGS84_E2 * sin * sin;
+        let n = WGS84_A_M / w2.sqrt();
+        let m = n * (1.0 - WGS84_E2) / w2;
+        let (y, x) = (m * dlat.to_radians(), n * cos * dlon.to_radians());
+        return (x * x + y * y).sqrt();
+    }
     Geodesic.distance(
         Point::new(a.lon_deg, a.lat_deg),
         Point::new(b.lon_deg, b.lat_deg),
@@ -2164,6 +2186,37 @@ mod tests {
             fixes,
             warnings: vec![],
         }
+    }
+
+    #[test]
+    fn the_local_distance_is_the_geodesic_to_a_millionth() {
+        // Pairs up to the local span apart at latitudes 0–89°, every heading, against
+        // Karney's geodesic (geo::Geodesic).
+        let mut worst: f64 = 0.0;
+        for lat in [0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 89.0, -33.9] {
+            for k in 0..36 {
+                let h = (k as f64 * 10.0).to_radians();
+                for span in [1e-5, 1e-4, 1e-3, 0.009] {
+                    let a = Fix {
+                        lat_deg: lat,
+                        lon_deg: 8.0,
+                        ..Fix::default()
+                    };
+                    let b = Fix {
+                        lat_deg: lat + span * h.cos(),
+                        lon_deg: 8.0 + span * h.sin(),
+                        ..Fix::default()
+                    };
+                    let g = Geodesic.distance(
+                        Point::new(a.lon_deg, a.lat_deg),
+                        Point::new(b.lon_deg, b.lat_deg),
+                    );
+                    worst = worst.max((dist_m(&a, &b) - g).abs() / g);
+                }
+            }
+        }
+        eprintln!("worst relative difference {worst:e}");
+        assert!(worst < 1e-6, "worst relative difference {worst:e}");
     }
 
     #[test]
