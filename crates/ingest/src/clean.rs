@@ -495,10 +495,37 @@ fn plateau_for(d: f64, va: f64, vb: f64, dt: f64, a: f64, vmax: f64) -> Option<f
     Some(0.5 * (lo + hi))
 }
 
+/// The last distances measured, so that the jump check's distance from the last kept fix to a
+/// new one is not measured again for the interval between them (which the cleaner takes one
+/// fix later: the filter holds the last kept fix back).
+#[derive(Default)]
+struct DistMemo(std::cell::Cell<[Option<([u64; 4], f64)>; 2]>);
+
+impl DistMemo {
+    fn dist_m(&self, a: &Fix, b: &Fix) -> f64 {
+        let key = [
+            a.lat_deg.to_bits(),
+            a.lon_deg.to_bits(),
+            b.lat_deg.to_bits(),
+            b.lon_deg.to_bits(),
+        ];
+        let mut m = self.0.get();
+        for (k, d) in m.iter().flatten() {
+            if *k == key {
+                return *d;
+            }
+        }
+        let d = dist_m(a, b);
+        m = [Some((key, d)), m[0]];
+        self.0.set(m);
+        d
+    }
+}
+
 /// Can `b` follow `a` (already kept)?
-fn check(a: &Fix, b: &Fix, o: &CleanOptions) -> Result<(), Reject> {
+fn check(a: &Fix, b: &Fix, o: &CleanOptions, memo: &DistMemo) -> Result<(), Reject> {
     let dt = b.time_s - a.time_s;
-    let d = dist_m(a, b);
+    let d = memo.dist_m(a, b);
     if d > o.max_speed_mps * dt {
         return Err(Reject::Speed);
     }
@@ -561,6 +588,7 @@ struct Filter {
     /// Kept fixes in the current run of mutually consistent fixes (1 = `last` alone).
     run_len: usize,
     pending: Vec<(Fix, Reject)>,
+    memo: DistMemo,
 }
 
 /// What the filter hands on and records.
@@ -667,7 +695,7 @@ impl Filter {
             self.keep(*f, false, out);
             return;
         }
-        match check(&last, f, o) {
+        match check(&last, f, o, &self.memo) {
             Ok(()) => {
                 self.flush(out, o);
                 self.keep(*f, false, out);
@@ -676,7 +704,7 @@ impl Filter {
                 let follows_run = self
                     .pending
                     .last()
-                    .is_some_and(|(p, _)| check(p, f, o).is_ok());
+                    .is_some_and(|(p, _)| check(p, f, o, &self.memo).is_ok());
                 if !follows_run {
                     self.flush(out, o);
                 }
@@ -698,7 +726,7 @@ impl Filter {
             || (self.run_len >= 2
                 && self
                     .before_last
-                    .is_some_and(|b| check(&b, &first, o).is_ok()));
+                    .is_some_and(|b| check(&b, &first, o, &self.memo).is_ok()));
         if spike {
             self.last = None;
             count(out.dropped, first_reject);
@@ -719,7 +747,7 @@ impl Filter {
         // says how the vehicle got there.
         let before = if spike { self.before_last } else { Some(last) };
         let step = before.is_some_and(|b| {
-            first.time_s - b.time_s <= o.split_gap_s && check(&b, &first, o).is_err()
+            first.time_s - b.time_s <= o.split_gap_s && check(&b, &first, o, &self.memo).is_err()
         });
         self.run_len = 0;
         let run: Vec<Fix> = self.pending.drain(..).map(|(f, _)| f).collect();
@@ -1524,7 +1552,8 @@ impl<S: TraceSink> Cleaner<S> {
     fn take_kept(&mut self, k: KeptFix) {
         if let Some(prev) = self.nodes.back() {
             let dt = k.f.time_s - prev.f.time_s;
-            self.raw.push_back(Interval::new(dt, dist_m(&prev.f, &k.f)));
+            let d = self.filter.memo.dist_m(&prev.f, &k.f);
+            self.raw.push_back(Interval::new(dt, d));
         }
         self.nodes.push_back(Node {
             f: k.f,

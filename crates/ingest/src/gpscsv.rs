@@ -1318,13 +1318,18 @@ fn cell(rec: &csv::ByteRecord, c: usize) -> Result<&str, (usize, String)> {
         .map_err(|_| (c, "the cell is not UTF-8 text".to_string()))
 }
 
+/// A decimal number, as `str::parse::<f64>` reads it (fast-float2 rounds the same way).
+fn parse_f64(s: &str) -> Option<f64> {
+    fast_float2::parse::<f64, _>(s).ok()
+}
+
 fn num(s: &str) -> Result<Option<f64>, String> {
     if s.is_empty() {
         return Ok(None);
     }
-    s.parse::<f64>()
+    parse_f64(s)
         .map(Some)
-        .map_err(|_| format!("`{s}` is not a number"))
+        .ok_or_else(|| format!("`{s}` is not a number"))
 }
 
 /// A number with an optional unit after it: `98.470 m`, `0.865 km/h`, `1.0ft`.
@@ -1332,7 +1337,7 @@ fn num_unit(s: &str) -> Result<Option<(f64, &str)>, String> {
     if s.is_empty() {
         return Ok(None);
     }
-    if let Ok(v) = s.parse::<f64>() {
+    if let Some(v) = parse_f64(s) {
         return Ok(Some((v, "")));
     }
     let split = s
@@ -1359,7 +1364,7 @@ fn coord(s: &str, lat: bool) -> Result<Option<f64>, String> {
     if s.is_empty() {
         return Ok(None);
     }
-    if let Ok(v) = s.parse::<f64>() {
+    if let Some(v) = parse_f64(s) {
         return Ok(Some(v));
     }
     let (pos, neg) = if lat { ('N', 'S') } else { ('E', 'W') };
@@ -1692,7 +1697,7 @@ fn parse_time(
             return Ok(of_day(t));
         }
     }
-    if let Ok(v) = s.parse::<f64>() {
+    if let Some(v) = parse_f64(s) {
         if !v.is_finite() {
             return Err(format!("`{s}` is not a time"));
         }
@@ -1772,6 +1777,44 @@ mod tests {
 
     fn read(s: &str, o: &CsvOptions) -> Result<Vec<Track>, IngestError> {
         read_csv(s.as_bytes(), "t.csv", o)
+    }
+
+    #[test]
+    fn fast_float_reads_numbers_as_str_parse_does() {
+        for c in [
+            "1",
+            "+1.5",
+            "-0.0",
+            "1e5",
+            "1E-3",
+            ".5",
+            "5.",
+            "inf",
+            "-infinity",
+            "NaN",
+            "1.0e+03",
+            "47.0000001",
+            "8.1234567",
+            "1700000000.10",
+            "abc",
+            "1,5",
+            " 1",
+            "1 ",
+            "0x10",
+            "1e",
+            "--1",
+            "1.2.3",
+            "98.470 m",
+            "31.765973N",
+        ] {
+            let std = c.parse::<f64>().ok();
+            let fast = parse_f64(c);
+            assert!(
+                std.map(f64::to_bits) == fast.map(f64::to_bits)
+                    || std.is_some_and(f64::is_nan) && fast.is_some_and(f64::is_nan),
+                "{c:?}: {std:?} against {fast:?}"
+            );
+        }
     }
 
     #[test]
