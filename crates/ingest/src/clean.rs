@@ -499,7 +499,10 @@ fn plateau_for(d: f64, va: f64, vb: f64, dt: f64, a: f64, vmax: f64) -> Option<f
 /// new one is not measured again for the interval between them (which the cleaner takes one
 /// fix later: the filter holds the last kept fix back).
 #[derive(Default)]
-struct DistMemo(std::cell::Cell<[Option<([u64; 4], f64)>; 2]>);
+struct DistMemo(std::cell::Cell<[Option<MemoEntry>; 2]>);
+
+/// The bits of two fixes' latitude and longitude, and the distance between them.
+type MemoEntry = ([u64; 4], f64);
 
 impl DistMemo {
     fn dist_m(&self, a: &Fix, b: &Fix) -> f64 {
