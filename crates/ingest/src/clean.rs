@@ -1,9 +1,10 @@
 //! From the fixes a receiver logged to a trace a simulation can drive: drop bad fixes, derive
 //! speed where the receiver gave none, fill or split gaps, resample to a uniform step.
 //!
-//! Distances are geodesics on the WGS-84 ellipsoid (`geo::Geodesic`, Karney 2013). A haversine on
-//! a sphere is faster but off by up to 0.5 % depending on latitude and heading, which would show
-//! up directly as a speed and energy error; at 1 Hz the geodesic costs about a microsecond a fix.
+//! Distances are geodesics on the WGS-84 ellipsoid: on its tangent plane for fixes under 0.01°
+//! apart (within 3e-9 of the geodesic), else Karney's (`geo::Geodesic`, Karney 2013). A haversine
+//! on a sphere is off by up to 0.5 % depending on latitude and heading, which would show up
+//! directly as a speed and energy error.
 
 use std::collections::VecDeque;
 
@@ -2247,7 +2248,6 @@ mod tests {
                 }
             }
         }
-        eprintln!("worst relative difference {worst:e}");
         assert!(worst < 1e-6, "worst relative difference {worst:e}");
     }
 
