@@ -25,7 +25,7 @@ const LENGTH_TOLERANCE: f64 = 0.005;
 /// counts as matching.
 const LENGTH_FLOOR_M: f64 = 2.0;
 /// Traces known to miss the length target (see the assertion).
-const KNOWN_LENGTH_MISSES: usize = 18;
+const KNOWN_LENGTH_MISSES: usize = 11;
 /// The peak target: at most this multiple of the kept fixes' peak.
 const PEAK_RATIO: f64 = 1.1;
 
@@ -175,10 +175,10 @@ fn corpus_peaks_and_lengths_stay_with_the_kept_fixes() {
     );
     // The length target is not met yet. With the distance-true speed (the receiver's speed
     // scaled to the chords between the fixes), each segment's grid from its first to its last
-    // fix and stops that cover their distance, 18 traces miss it with the scale taken over 15
-    // intervals each side (26 with one interval each side, 52 before, 68 before the gap rules;
-    // 49 with the default cleaning): mostly fill ramps shorter than a step that fall
-    // between grid points, and fixes closer than the step. This keeps it from growing.
+    // fix, stops that cover their distance and the grid that keeps the profile's distance, 11
+    // traces miss it (18 before that grid, with fill ramps shorter than a step and fixes
+    // closer than the step falling between grid points; 26 with the scale over one interval
+    // each side, 52 before, 68 before the gap rules). This keeps it from growing.
     assert!(
         length_bad.len() <= KNOWN_LENGTH_MISSES,
         "{} traces off their length (at most {KNOWN_LENGTH_MISSES} known)",
