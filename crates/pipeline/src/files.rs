@@ -56,7 +56,7 @@ pub const FIXED: [&str; 15] = [
 
 /// Whether the report draws this file (so `report` rewrites it rather than checking it).
 pub fn is_rendered(rel: &str) -> bool {
-    rel == REPORT_HTML || rel.starts_with("charts/")
+    rel == REPORT_HTML || rel == RUN_MCAP || rel.starts_with("charts/")
 }
 
 /// What a file of a run holds, for the report's list of files.

@@ -87,12 +87,12 @@ pub fn result_files(r: &RunResults) -> anyhow::Result<Vec<OutFile>> {
         file(files::SIM_REGEN_CSV, series_csv(&r.regen_series)?),
         file(files::SIM_GEARS_CSV, series_csv(&r.gear_series)?),
         json(files::SWEEP_JSON, &r.sweeps)?,
-        file(files::RUN_MCAP, run_mcap(r)?),
     ])
 }
 
-/// `run.mcap` ([`crate::mcap::run_bytes`]), with what was run as its metadata.
-fn run_mcap(r: &RunResults) -> anyhow::Result<Vec<u8>> {
+/// `run.mcap` ([`crate::mcap::run_bytes`]), with what was run as its metadata: drawn with the
+/// report (a view of the results, like the charts), so `report DIR` draws it again.
+pub fn run_mcap(r: &RunResults) -> anyhow::Result<Vec<u8>> {
     let i = &r.info;
     let meta = [
         ("tool", i.tool.clone()),

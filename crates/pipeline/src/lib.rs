@@ -419,7 +419,11 @@ fn run_info(job: &Job, ingested: &Ingested, built: &Built) -> results::RunInfo {
         files: std::iter::once(files::RUN_JSON.to_string())
             .chain(traces)
             .chain(data.iter().map(|s| s.to_string()))
-            .chain([charts, files::REPORT_HTML.to_string()])
+            .chain([
+                charts,
+                files::RUN_MCAP.to_string(),
+                files::REPORT_HTML.to_string(),
+            ])
             .collect(),
         manifest: None,
     }

@@ -232,7 +232,15 @@ fn the_report_has_every_section_from_the_typed_results() {
         rendered.files.last().map(|f| f.path.as_str()),
         Some(files::REPORT_HTML)
     );
-    assert_eq!(rendered.files.len(), 30 + 1, "SVG only, then the page");
+    assert_eq!(
+        rendered.files.len(),
+        30 + 2,
+        "SVG only, then run.mcap and the page"
+    );
+    assert_eq!(
+        rendered.files.iter().rev().nth(1).map(|f| f.path.as_str()),
+        Some(files::RUN_MCAP)
+    );
 }
 
 /// Every crate of the workspace uses only crates of lower layers (docs/architecture.md).

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
+use drivecycle_ingest::names::{report_path, slug, with_part};
 use drivecycle_ingest::{
     apply_privacy, expand_inputs, ingest_path, stream_path, CleanOptions, CleanReport, ColumnMap,
     FileOutcome, Format, IngestError, PrivacyOptions, PrivacyReport, ReadOptions, SpeedUnit,
@@ -896,50 +897,10 @@ fn failure_reason(o: &Outcome) -> String {
     }
 }
 
-/// `out/trace.csv` + `vehicle 2205` → `out/trace.vehicle-2205.csv`.
-fn with_part(p: &Path, part: &str) -> PathBuf {
-    let stem = p
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let name = match p.extension() {
-        Some(e) => format!("{stem}.{}.{}", slug(part), e.to_string_lossy()),
-        None => format!("{stem}.{}", slug(part)),
-    };
-    p.with_file_name(name)
-}
-
 /// The report beside a trace: none for stdout (unless --report names one), nor for a device or
 /// FIFO (`-o /dev/null`: no `/dev/null.report.json`).
 fn report_beside(out: &Path) -> Option<PathBuf> {
     (!is_stdout(out) && !crate::output::is_stream(out)).then(|| report_path(out))
-}
-
-/// `trace.csv` → `trace.report.json`.
-fn report_path(out: &Path) -> PathBuf {
-    let stem = out
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    out.with_file_name(format!("{stem}.report.json"))
-}
-
-/// A file-name-safe form of a track label: `/gps/fix` → `gps-fix`, `vehicle 2205` → `vehicle-2205`.
-fn slug(s: &str) -> String {
-    let mut out = String::new();
-    for c in s.chars() {
-        if c.is_ascii_alphanumeric() || c == '_' {
-            out.push(c);
-        } else if !out.is_empty() && !out.ends_with('-') {
-            out.push('-');
-        }
-    }
-    let out = out.trim_end_matches('-').to_string();
-    if out.is_empty() {
-        "track".into()
-    } else {
-        out
-    }
 }
 
 fn display_list(p: &[PathBuf]) -> String {

@@ -66,6 +66,10 @@ pub fn render(
         }
     }
     files_out.push(OutFile {
+        path: files::RUN_MCAP.into(),
+        bytes: crate::folder::run_mcap(r)?,
+    });
+    files_out.push(OutFile {
         path: files::REPORT_HTML.into(),
         bytes: composed.doc.to_html().into_bytes(),
     });
