@@ -214,7 +214,9 @@ def test_ingest_bad_file_raises_with_the_cli_message(tmp_path):
     assert str(p) in msg, msg
     r = subprocess.run([cli(), "ingest", str(p), "-o", str(tmp_path / "o.csv")],
                        capture_output=True, text=True)
-    assert r.returncode != 0 and msg in r.stdout + r.stderr, (msg, r.stdout, r.stderr)
+    # The CLI's table wraps long messages at 80 columns: compare word for word.
+    words = " ".join((r.stdout + r.stderr).split())
+    assert r.returncode != 0 and " ".join(msg.split()) in words, (msg, r.stdout, r.stderr)
 
 
 def test_build_is_reproducible_and_near_the_population():
