@@ -18,6 +18,14 @@ pub const MAX_SPEED_MPS: f64 = 1000.0 / KMH_PER_MPS;
 /// Largest time a cycle may hold, in magnitude, s (about 31 700 years: Unix times fit).
 pub const MAX_TIME_S: f64 = 1e12;
 
+/// Largest altitude a cycle may hold, in magnitude, m (100 km, the edge of space: no road is
+/// near it, and the grade fitted to altitudes stays finite).
+pub const MAX_ALTITUDE_M: f64 = 1e5;
+
+/// Steepest grade a cycle may hold, in magnitude, as rise over run (1000 %: the steepest
+/// roads are about 35 %, so a larger value is a corrupt or mis-scaled file).
+pub const MAX_GRADE: f64 = 10.0;
+
 /// A time–speed trace: a standard drive cycle, a built cycle or a logged trace.
 ///
 /// SI inside: seconds, m/s, and road grade as a fraction (rise over run). Samples need not be
@@ -112,6 +120,17 @@ impl Cycle {
                 }
                 if let Some(i) = c.iter().position(|x| !x.is_finite()) {
                     return Err(bad(format!("{what} at sample {i} is not a finite number")));
+                }
+                let (limit, unit) = if what == "grade" {
+                    (MAX_GRADE, "(rise over run, 10 = 1000 %)")
+                } else {
+                    (MAX_ALTITUDE_M, "m")
+                };
+                if let Some(i) = c.iter().position(|x| x.abs() > limit) {
+                    return Err(bad(format!(
+                        "{what} at sample {i} is {}; expected within ±{limit} {unit}",
+                        c[i]
+                    )));
                 }
             }
         }
@@ -468,6 +487,25 @@ mod tests {
         );
         let unix = "time_s,speed_kmh\n1765900000,0\n1765900001,5\n";
         assert!(Cycle::from_csv_reader("f", unix.as_bytes()).is_ok());
+        // The fuzzer's find (2026-12-17): an altitude of 1e308 m squared to infinity in the
+        // grade's least-squares fit. Altitudes beyond ±100 km and grades beyond ±1000 % are
+        // refused, naming the sample.
+        let e = Cycle::from_csv_reader(
+            "f",
+            "time_s,speed_kmh,alt_m\n4,036,1e308\n8,27.8\n".as_bytes(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("altitude at sample 0"), "{e}");
+        let ok = "time_s,speed_kmh,alt_m\n0,36,8848\n1,36,8849\n";
+        assert!(Cycle::from_csv_reader("f", ok.as_bytes()).is_ok());
+        let steep = "time_s,speed_kmh,grade_pct\n0,36,1000.5\n1,36,0\n";
+        let e = Cycle::from_csv_reader("f", steep.as_bytes())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("grade at sample 0"), "{e}");
+        let road = "time_s,speed_kmh,grade_pct\n0,36,35\n1,36,-35\n";
+        assert!(Cycle::from_csv_reader("f", road.as_bytes()).is_ok());
     }
 
     #[test]
