@@ -7,11 +7,11 @@
 use std::path::Path;
 
 use drivecycle_cycle::Cycle;
-use drivecycle_report::html::{Block, Cell, Column, Section, Table};
+use drivecycle_report::html::{Block, Section};
 use drivecycle_report::{line_chart, LineChart, Series, Style};
 use drivecycle_sim::{SimOptions, SimResult, Vehicle};
 
-use super::{f, opt, Charts};
+use super::{f, Charts};
 use crate::results::RunResults;
 use crate::stages::REGEN_SHARES;
 
@@ -227,34 +227,9 @@ fn figures(v: &Vehicle, c: &Cycle, k: usize, charts: &mut Charts) -> Vec<Block> 
         line_chart(&chart),
     ));
     // Figure 39's currents and the energy, as a table.
-    blocks.push(Block::Table(Table {
-        caption: format!("{name} at each regeneration share"),
-        columns: vec![
-            Column::num("regen share (%)"),
-            Column::num("battery energy (kWh)"),
-            Column::num("regenerated (kWh)"),
-            Column::num("energy per km (Wh/km)"),
-            Column::num("final SoC (%)"),
-            Column::num("range, SoC (km)"),
-            Column::num("max discharge current (A)"),
-            Column::num("max regen current (A)"),
-        ],
-        rows: runs
-            .iter()
-            .map(|(share, r)| {
-                let s = &r.summary;
-                vec![
-                    Cell::new(f(share * 100.0, 0)),
-                    Cell::new(f(s.energy.battery_net_kwh, 3)),
-                    Cell::new(f(s.energy.regen_kwh, 3)),
-                    Cell::new(f(s.wh_per_km, 1)),
-                    Cell::new(f(s.soc_final_pct, 2)),
-                    Cell::new(opt(s.range_soc_km, 1)),
-                    Cell::new(f(s.max_discharge_current_a, 1)),
-                    Cell::new(f(s.max_regen_current_a, 1)),
-                ]
-            })
-            .collect(),
-    }));
+    blocks.push(super::sections::regen_summaries_table(
+        format!("{name} at each regeneration share"),
+        runs.iter().map(|(share, r)| (*share, &r.summary)),
+    ));
     blocks
 }

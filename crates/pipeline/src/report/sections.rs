@@ -749,8 +749,20 @@ fn operating_points(
 }
 
 fn regen_table(runs: &[RegenRun]) -> Block {
+    regen_summaries_table(
+        "The built cycle at the regeneration shares of the study's section 4.4".into(),
+        runs.iter().map(|r| (r.regen_share, &r.summary)),
+    )
+}
+
+/// One row per regeneration share: energy, regenerated energy, Wh/km, final SoC, range and
+/// peak currents of each run.
+pub(super) fn regen_summaries_table<'a>(
+    caption: String,
+    runs: impl Iterator<Item = (f64, &'a drivecycle_sim::Summary)>,
+) -> Block {
     Block::Table(Table {
-        caption: "The built cycle at the regeneration shares of the study's section 4.4".into(),
+        caption,
         columns: vec![
             Column::num("regen share (%)"),
             Column::num("battery energy (kWh)"),
@@ -762,11 +774,9 @@ fn regen_table(runs: &[RegenRun]) -> Block {
             Column::num("max regen current (A)"),
         ],
         rows: runs
-            .iter()
-            .map(|r| {
-                let s = &r.summary;
+            .map(|(share, s)| {
                 vec![
-                    Cell::new(f(r.regen_share * 100.0, 0)),
+                    Cell::new(f(share * 100.0, 0)),
                     Cell::new(f(s.energy.battery_net_kwh, 3)),
                     Cell::new(f(s.energy.regen_kwh, 3)),
                     Cell::new(f(s.wh_per_km, 1)),
