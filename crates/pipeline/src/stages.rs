@@ -83,6 +83,20 @@ pub struct FileIngest {
     pub traces: Vec<FileTrace>,
 }
 
+impl FileIngest {
+    /// A file's result with nothing in it yet.
+    fn empty(path: &str) -> Self {
+        FileIngest {
+            entry: IngestInput {
+                path: path.to_string(),
+                error: None,
+                traces: Vec::new(),
+            },
+            traces: Vec::new(),
+        }
+    }
+}
+
 /// One clean trace of a [`FileIngest`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FileTrace {
@@ -184,14 +198,7 @@ pub fn assemble(files: Vec<FileIngest>) -> anyhow::Result<Ingested> {
 /// A time–speed CSV taken as it is: one trace, each of its segments one member.
 fn ingest_as_trace(o: &FileOutcome) -> FileIngest {
     let path = o.path.display().to_string();
-    let mut file = FileIngest {
-        entry: IngestInput {
-            path: path.clone(),
-            error: None,
-            traces: Vec::new(),
-        },
-        traces: Vec::new(),
-    };
+    let mut file = FileIngest::empty(&path);
     let read = drivecycle_trace::read_path(&o.path)
         .map_err(drivecycle_cycle::CycleError::from)
         .and_then(|segs| Ok((Cycle::from_segments(&segs)?, segs)));
@@ -228,14 +235,7 @@ fn ingest_as_trace(o: &FileOutcome) -> FileIngest {
 /// logger fell silent) one member, with its grade from altitude.
 fn ingest_tracks(o: FileOutcome) -> anyhow::Result<FileIngest> {
     let path = o.path.display().to_string();
-    let mut file = FileIngest {
-        entry: IngestInput {
-            path: path.clone(),
-            error: None,
-            traces: Vec::new(),
-        },
-        traces: Vec::new(),
-    };
+    let mut file = FileIngest::empty(&path);
     let Ok(tracks) = o.tracks else {
         return Ok(file);
     };
