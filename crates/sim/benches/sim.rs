@@ -49,34 +49,11 @@ fn forward(c: &mut Criterion) {
 /// air, HVAC table and a motor efficiency map.
 fn every_model(base: &Vehicle) -> Vehicle {
     use drivecycle_sim::motor_map::EfficiencyMap;
-    use drivecycle_sim::{AirDensity, Axles, DrivenAxle, ShiftStrategy, Thermal};
     let mut v = base.clone();
     v.limits.mode = LimitMode::Enforce;
     v.solver.max_step_s = 0.1;
     v.motor.constant_loss_at_standstill = false;
-    common::lfp_tables(&mut v);
-    v.battery.thermal = Some(Thermal {
-        heat_capacity_j_per_k: None,
-        specific_heat_j_per_kg_k: Some(1100.0),
-        thermal_resistance_k_per_w: 0.05,
-        start_temperature_c: None,
-    });
-    v.driveline.wheel_inertia_kg_m2 = 4.0;
-    v.driveline.motor_inertia_kg_m2 = 0.05;
-    v.gearbox.shift = ShiftStrategy::Speed;
-    v.gearbox.upshift_rpm = Some(4500.0);
-    v.gearbox.downshift_rpm = Some(1500.0);
-    v.axles = Some(Axles {
-        driven: DrivenAxle::Rear,
-        wheelbase_m: 2.65,
-        cg_to_front_axle_m: 1.14,
-        cg_height_m: 0.6,
-    });
-    v.ambient.temperature_c = 30.0;
-    v.ambient.altitude_m = 1400.0;
-    v.ambient.air_density = AirDensity::Barometric;
-    v.aux.hvac_temperature_c = Some(vec![-10.0, 20.0, 35.0]);
-    v.aux.hvac_power_w = Some(vec![3000.0, 0.0, 2000.0]);
+    common::every_optional_model(&mut v);
     let mut csv = String::from("speed_rpm,torque_nm,efficiency_pct\n");
     for i in 0..=6 {
         for j in 0..=8 {

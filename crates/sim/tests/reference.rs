@@ -529,31 +529,11 @@ fn forward_model_converges_to_the_reference_as_its_step_shrinks() {
 /// 4500 rpm, rear-axle adhesion, barometric air at 1400 m (Kathmandu) and 30 °C, and an HVAC
 /// load of 1333 W at 30 °C.
 fn every_model() -> Vehicle {
-    use drivecycle_sim::{Axles, Thermal};
     let mut v = new_defaults();
-    common::lfp_tables(&mut v);
-    v.battery.thermal = Some(Thermal {
-        heat_capacity_j_per_k: None,
-        specific_heat_j_per_kg_k: Some(1100.0),
-        thermal_resistance_k_per_w: 0.05,
-        start_temperature_c: Some(20.0),
-    });
-    v.driveline.wheel_inertia_kg_m2 = 4.0;
-    v.driveline.motor_inertia_kg_m2 = 0.05;
-    v.gearbox.shift = ShiftStrategy::Speed;
-    v.gearbox.upshift_rpm = Some(4500.0);
-    v.gearbox.downshift_rpm = Some(1500.0);
-    v.axles = Some(Axles {
-        driven: DrivenAxle::Rear,
-        wheelbase_m: 2.65,
-        cg_to_front_axle_m: 1.14,
-        cg_height_m: 0.6,
-    });
-    v.ambient.temperature_c = 30.0;
-    v.ambient.altitude_m = 1400.0;
-    v.ambient.air_density = AirDensity::Barometric;
-    v.aux.hvac_temperature_c = Some(vec![-10.0, 20.0, 35.0]);
-    v.aux.hvac_power_w = Some(vec![3000.0, 0.0, 2000.0]);
+    common::every_optional_model(&mut v);
+    if let Some(t) = v.battery.thermal.as_mut() {
+        t.start_temperature_c = Some(20.0);
+    }
     v.validate().unwrap();
     v
 }
