@@ -500,9 +500,10 @@ fn plateau_for(d: f64, va: f64, vb: f64, dt: f64, a: f64, vmax: f64) -> Option<f
 /// new one is not measured again for the interval between them (which the cleaner takes one
 /// fix later: the filter holds the last kept fix back).
 #[derive(Default)]
-struct DistMemo(std::cell::Cell<[Option<MemoEntry>; 2]>);
+struct DistMemo([std::cell::Cell<MemoEntry>; 2]);
 
-/// The bits of two fixes' latitude and longitude, and the distance between them.
+/// The bits of two fixes' latitude and longitude, and the distance between them (an entry
+/// never filled says 0 m between two fixes at 0° 0°, which is true).
 type MemoEntry = ([u64; 4], f64);
 
 impl DistMemo {
@@ -513,15 +514,17 @@ impl DistMemo {
             b.lat_deg.to_bits(),
             b.lon_deg.to_bits(),
         ];
-        let mut m = self.0.get();
-        for (k, d) in m.iter().flatten() {
-            if *k == key {
-                return *d;
+        // Entry by entry, each compared in place: copying both out and back on every call
+        // cost more than the distance itself.
+        for e in &self.0 {
+            let (k, d) = e.get();
+            if k == key {
+                return d;
             }
         }
         let d = dist_m(a, b);
-        m = [Some((key, d)), m[0]];
-        self.0.set(m);
+        self.0[1].set(self.0[0].get());
+        self.0[0].set((key, d));
         d
     }
 }

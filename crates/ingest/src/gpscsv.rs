@@ -1311,11 +1311,41 @@ fn resolve(first: &[String], has_header: bool, opts: &CsvOptions) -> Result<Layo
     Ok(l)
 }
 
+/// A cell's bytes without ASCII padding: whitespace, NUL (the Columbus V-900 pads its cells
+/// with NUL bytes) and quotes.
+fn cell_bytes(rec: &csv::ByteRecord, c: usize) -> &[u8] {
+    let pad = |b: &u8| b.is_ascii_whitespace() || *b == 0 || *b == b'"' || *b == 0x0b;
+    let mut b = rec.get(c).unwrap_or(b"");
+    while let [first, rest @ ..] = b {
+        if !pad(first) {
+            break;
+        }
+        b = rest;
+    }
+    while let [rest @ .., last] = b {
+        if !pad(last) {
+            break;
+        }
+        b = rest;
+    }
+    b
+}
+
+/// A cell that is a plain number, read straight from its bytes: most cells are, and this
+/// spares the text path (UTF-8, units, hemispheres) that gives the same value for them.
+fn plain_number(rec: &csv::ByteRecord, c: usize) -> Option<f64> {
+    fast_float2::parse::<f64, _>(cell_bytes(rec, c)).ok()
+}
+
 fn cell(rec: &csv::ByteRecord, c: usize) -> Result<&str, (usize, String)> {
-    std::str::from_utf8(rec.get(c).unwrap_or(b""))
-        // The Columbus V-900 pads its cells with NUL bytes.
-        .map(|s| s.trim_matches(|c: char| c.is_whitespace() || c == '\0' || c == '"'))
-        .map_err(|_| (c, "the cell is not UTF-8 text".to_string()))
+    // ASCII padding off the bytes first, which spares decoding every character of a cell.
+    let b = cell_bytes(rec, c);
+    let s = std::str::from_utf8(b).map_err(|_| (c, "the cell is not UTF-8 text".to_string()))?;
+    // Padding beyond ASCII (a no-break space, say) the slow way.
+    if b.first().is_some_and(|x| !x.is_ascii()) || b.last().is_some_and(|x| !x.is_ascii()) {
+        return Ok(s.trim_matches(|c: char| c.is_whitespace() || c == '\0' || c == '"'));
+    }
+    Ok(s)
 }
 
 /// A decimal number, as `str::parse::<f64>` reads it (fast-float2 rounds the same way).
@@ -1469,6 +1499,9 @@ fn parse_row(rec: &csv::ByteRecord, l: &Layout) -> Result<(Fix, bool), (usize, S
         }
     };
     let number = |f: Field| -> Result<Option<f64>, (usize, String)> {
+        if let Some(v) = l.col(f).and_then(|c| plain_number(rec, c)) {
+            return Ok(Some(v));
+        }
         match get(f)? {
             None => Ok(None),
             Some((c, s)) => num(s).map_err(|m| (c, m)),
@@ -1484,11 +1517,19 @@ fn parse_row(rec: &csv::ByteRecord, l: &Layout) -> Result<(Fix, bool), (usize, S
         (Field::Lat, Field::LatHemisphere, true),
         (Field::Lon, Field::LonHemisphere, false),
     ] {
-        let Some((c, s)) = get(f)? else { continue };
-        let mut v = if l.px4_int {
-            num(s).map_err(|m| (c, m))?.map(|v| v * 1e-7)
-        } else {
-            coord(s, lat).map_err(|m| (c, m))?
+        let Some(c) = l.col(f) else { continue };
+        let plain = plain_number(rec, c);
+        let mut v = match plain {
+            Some(x) if l.px4_int => Some(x * 1e-7),
+            Some(x) => Some(x),
+            None => {
+                let s = cell(rec, c)?;
+                if l.px4_int {
+                    num(s).map_err(|m| (c, m))?.map(|v| v * 1e-7)
+                } else {
+                    coord(s, lat).map_err(|m| (c, m))?
+                }
+            }
         };
         if let Some((hc, hs)) = get(hf)? {
             if let Some(sign) = hemisphere(hs, lat).map_err(|m| (hc, m))? {
@@ -1502,7 +1543,10 @@ fn parse_row(rec: &csv::ByteRecord, l: &Layout) -> Result<(Fix, bool), (usize, S
             fix.lon_deg = v;
         }
     }
-    if let Some((c, s)) = get(Field::Alt)? {
+    if let Some(v) = l.col(Field::Alt).and_then(|c| plain_number(rec, c)) {
+        let k = if l.px4_int { 1e-3 } else { 1.0 };
+        fix.alt_m = Some(v * k).filter(|v| v.is_finite());
+    } else if let Some((c, s)) = get(Field::Alt)? {
         fix.alt_m = match num_unit(s).map_err(|m| (c, m))? {
             None => None,
             Some((v, u)) => {
@@ -1516,7 +1560,10 @@ fn parse_row(rec: &csv::ByteRecord, l: &Layout) -> Result<(Fix, bool), (usize, S
         };
     }
     let mut cell_unit = false;
-    if let Some((c, s)) = get(Field::Speed)? {
+    if let Some(v) = l.col(Field::Speed).and_then(|c| plain_number(rec, c)) {
+        fix.speed_mps =
+            Some(v * l.speed_unit.unwrap_or(SpeedUnit::Mps).to_mps()).filter(|v| v.is_finite());
+    } else if let Some((c, s)) = get(Field::Speed)? {
         fix.speed_mps = match num_unit(s).map_err(|m| (c, m))? {
             None => None,
             Some((v, "")) => Some(v * l.speed_unit.unwrap_or(SpeedUnit::Mps).to_mps()),

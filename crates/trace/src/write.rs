@@ -149,6 +149,84 @@ impl<W: Write> TraceWriter<W> {
 
 /// `x` to `dp` decimals, trailing zeros (and a bare point) dropped, `-0` written as `0`.
 fn push(s: &mut String, x: f64, dp: usize) {
+    if !push_fast(s, x, dp) {
+        push_fmt(s, x, dp);
+    }
+}
+
+/// Powers of ten up to the most decimals any column writes.
+const POW10: [u64; 10] = [
+    1,
+    10,
+    100,
+    1_000,
+    10_000,
+    100_000,
+    1_000_000,
+    10_000_000,
+    100_000_000,
+    1_000_000_000,
+];
+
+/// [`push`] without `core::fmt`'s exact float formatting, which is most of a row's cost: the
+/// integer part is exact (`trunc`), and the fraction times 10^dp (below 10⁹, so off by under
+/// 10⁻⁷ from the exact product) rounds to the same integer as the exact value unless it lies
+/// within 10⁻³ of a half, which is left to `core::fmt` (false: nothing written).
+fn push_fast(s: &mut String, x: f64, dp: usize) -> bool {
+    let Some(&scale) = POW10.get(dp) else {
+        return false;
+    };
+    let a = x.abs();
+    // Below 2⁵², every integer part is exact and `a - trunc(a)` is computed exactly.
+    if !(a < 4.5e15) {
+        return false;
+    }
+    let int = a.trunc();
+    let y = (a - int) * scale as f64;
+    if (y - y.floor() - 0.5).abs() < 1e-3 {
+        return false;
+    }
+    let (mut int, mut frac) = (int as u64, y.round() as u64);
+    if frac == scale {
+        int += 1;
+        frac = 0;
+    }
+    if int == 0 && frac == 0 {
+        s.push('0');
+        return true;
+    }
+    if x < 0.0 {
+        s.push('-');
+    }
+    push_digits(s, int, 1);
+    if frac != 0 {
+        let mut width = dp;
+        while frac % 10 == 0 {
+            frac /= 10;
+            width -= 1;
+        }
+        s.push('.');
+        push_digits(s, frac, width);
+    }
+    true
+}
+
+/// `n` in decimal, zero-padded to at least `width` digits.
+fn push_digits(s: &mut String, mut n: u64, width: usize) {
+    let mut buf = [b'0'; 20];
+    let mut i = buf.len();
+    while n > 0 {
+        i -= 1;
+        buf[i] = b'0' + (n % 10) as u8;
+        n /= 10;
+    }
+    let start = i.min(buf.len() - width.min(buf.len()));
+    for &b in &buf[start..] {
+        s.push(b as char);
+    }
+}
+
+fn push_fmt(s: &mut String, x: f64, dp: usize) {
     let start = s.len();
     let _ = write!(s, "{x:.dp$}");
     if s[start..].contains('.') {
@@ -169,6 +247,55 @@ mod tests {
         let mut s = String::new();
         push(&mut s, x, dp);
         s
+    }
+
+    #[test]
+    fn the_fast_path_writes_what_core_fmt_writes() {
+        // Values at every scale the columns see, ties and near-ties among them (0.0000005 is
+        // below a half at 6 decimals in binary, 2.5e-7 exactly a quarter), negative and tiny.
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            0.5,
+            0.000_000_5,
+            0.000_000_25,
+            -0.000_000_4,
+            9.999_999_999_5,
+            0.999_999_999_9,
+            1_700_000_000.123_456_789,
+            47.000_006_4,
+            -8.000_009_4,
+            123_456.000_5,
+            4.4e15,
+            1e300,
+            f64::MIN_POSITIVE,
+        ];
+        // And a pseudo-random spread over 20 orders of magnitude (xorshift, fixed seed).
+        let mut r = 0x9e37_79b9_7f4a_7c15_u64;
+        for _ in 0..200_000 {
+            r ^= r << 13;
+            r ^= r >> 7;
+            r ^= r << 17;
+            let m = (r >> 11) as f64 / (1u64 << 53) as f64;
+            let e = (r % 20) as i32 - 8;
+            let x = m * 10f64.powi(e);
+            xs.push(if r & 1 == 0 { x } else { -x });
+        }
+        let (mut tried, mut fast_ones) = (0, 0);
+        for x in xs {
+            for dp in [3, 6, 8, 9] {
+                let mut fast = String::new();
+                let mut slow = String::new();
+                tried += 1;
+                if push_fast(&mut fast, x, dp) {
+                    fast_ones += 1;
+                    push_fmt(&mut slow, x, dp);
+                    assert_eq!(fast, slow, "{x:e} to {dp} decimals");
+                }
+            }
+        }
+        // Only values within 10⁻³ of a half (0.2 %) and those beyond 2⁵² take the slow path.
+        assert!(fast_ones * 100 > tried * 99, "{fast_ones} of {tried} fast");
     }
 
     #[test]
