@@ -177,8 +177,9 @@ fn push_fast(s: &mut String, x: f64, dp: usize) -> bool {
         return false;
     };
     let a = x.abs();
-    // Below 2⁵², every integer part is exact and `a - trunc(a)` is computed exactly.
-    if !(a < 4.5e15) {
+    // Below 2⁵², every integer part is exact and `a - trunc(a)` is computed exactly (NaN and
+    // infinities fail the test too).
+    if a.is_nan() || a >= 4.5e15 {
         return false;
     }
     let int = a.trunc();
