@@ -564,6 +564,56 @@ impl Allowed {
     }
 }
 
+/// The parameter checks of [`Vehicle::validate`], each error naming the file and key.
+struct Check<'a> {
+    origin: &'a str,
+}
+
+impl Check<'_> {
+    fn bad(&self, key: &str, value: String, allowed: String) -> SimError {
+        SimError::InvalidParameter {
+            origin: self.origin.to_string(),
+            key: key.to_string(),
+            value,
+            allowed,
+        }
+    }
+
+    fn num(&self, key: &str, x: f64, a: Allowed) -> Result<(), SimError> {
+        if a.holds(x) {
+            Ok(())
+        } else {
+            Err(self.bad(key, x.to_string(), a.describe()))
+        }
+    }
+
+    fn axis(&self, key: &str, a: &[f64]) -> Result<(), SimError> {
+        crate::table::check_axis(a).map_err(|why| self.bad(key, format!("{a:?}"), why))
+    }
+
+    /// An axis of state of charge, %: increasing, within 0–100.
+    fn soc_axis(&self, key: &str, a: &[f64]) -> Result<(), SimError> {
+        self.axis(key, a)?;
+        match a.iter().find(|x| !(0.0..=100.0).contains(*x)) {
+            Some(x) => Err(self.bad(key, x.to_string(), "values in [0, 100]".into())),
+            None => Ok(()),
+        }
+    }
+
+    /// A table's values, one per point of its axis.
+    fn same_len(&self, key: &str, len: usize, n: usize) -> Result<(), SimError> {
+        if len == n {
+            Ok(())
+        } else {
+            Err(self.bad(
+                key,
+                format!("{len} values"),
+                format!("{n} values, one per point of its axis"),
+            ))
+        }
+    }
+}
+
 impl Vehicle {
     /// The study's converted Nissan Frontier (the embedded `vehicles/nissan-frontier-ev.toml`).
     pub fn default_study() -> Self {
@@ -623,59 +673,35 @@ impl Vehicle {
     }
 
     fn validate_as(&self, origin: &str) -> Result<(), SimError> {
-        let bad = |key: &str, value: String, allowed: String| SimError::InvalidParameter {
-            origin: origin.to_string(),
-            key: key.to_string(),
-            value,
-            allowed,
-        };
-        let num = |key: &str, x: f64, a: Allowed| -> Result<(), SimError> {
-            if a.holds(x) {
-                Ok(())
-            } else {
-                Err(bad(key, x.to_string(), a.describe()))
-            }
-        };
+        let ck = Check { origin };
+        self.check_mass_body_road(&ck)?;
+        self.check_gearbox(&ck)?;
+        self.check_driveline_motor(&ck)?;
+        self.check_battery(&ck)?;
+        self.check_the_rest(&ck)
+    }
+
+    /// Masses, body, road and wheel.
+    fn check_mass_body_road(&self, ck: &Check) -> Result<(), SimError> {
         use Allowed::*;
-        let axis = |key: &str, a: &[f64]| -> Result<(), SimError> {
-            crate::table::check_axis(a).map_err(|why| bad(key, format!("{a:?}"), why))
-        };
-        let soc_axis = |key: &str, a: &[f64]| -> Result<(), SimError> {
-            axis(key, a)?;
-            match a.iter().find(|x| !(0.0..=100.0).contains(*x)) {
-                Some(x) => Err(bad(key, x.to_string(), "values in [0, 100]".into())),
-                None => Ok(()),
-            }
-        };
-        let same_len = |key: &str, len: usize, n: usize| -> Result<(), SimError> {
-            if len == n {
-                Ok(())
-            } else {
-                Err(bad(
-                    key,
-                    format!("{len} values"),
-                    format!("{n} values, one per point of its axis"),
-                ))
-            }
-        };
         let m = &self.mass;
-        num("mass.curb_kg", m.curb_kg, Positive)?;
-        num("mass.driver_kg", m.driver_kg, NonNegative)?;
-        num("mass.payload_kg", m.payload_kg, NonNegative)?;
-        num(
+        ck.num("mass.curb_kg", m.curb_kg, Positive)?;
+        ck.num("mass.driver_kg", m.driver_kg, NonNegative)?;
+        ck.num("mass.payload_kg", m.payload_kg, NonNegative)?;
+        ck.num(
             "mass.rotating_mass_factor",
             m.rotating_mass_factor,
             Closed(1.0, 3.0),
         )?;
 
         let b = &self.body;
-        num("body.drag_coefficient", b.drag_coefficient, NonNegative)?;
-        num("body.air_density_kg_m3", b.air_density_kg_m3, Positive)?;
+        ck.num("body.drag_coefficient", b.drag_coefficient, NonNegative)?;
+        ck.num("body.air_density_kg_m3", b.air_density_kg_m3, Positive)?;
         match (b.frontal_area_m2, b.width_m, b.height_m) {
             (Some(a), None, None) => {
-                num("body.frontal_area_m2", a, Positive)?;
+                ck.num("body.frontal_area_m2", a, Positive)?;
                 if let Some(f) = b.area_factor {
-                    return Err(bad(
+                    return Err(ck.bad(
                         "body.area_factor",
                         f.to_string(),
                         "no area_factor beside frontal_area_m2 (it applies to width_m × height_m)"
@@ -684,14 +710,14 @@ impl Vehicle {
                 }
             }
             (None, Some(w), Some(h)) => {
-                num("body.width_m", w, Positive)?;
-                num("body.height_m", h, Positive)?;
+                ck.num("body.width_m", w, Positive)?;
+                ck.num("body.height_m", h, Positive)?;
                 if let Some(f) = b.area_factor {
-                    num("body.area_factor", f, OpenClosed(0.0, 1.0))?;
+                    ck.num("body.area_factor", f, OpenClosed(0.0, 1.0))?;
                 }
             }
             _ => {
-                return Err(bad(
+                return Err(ck.bad(
                     "body.frontal_area_m2",
                     "(see body)".into(),
                     "either frontal_area_m2, or width_m and height_m (not both, not neither)"
@@ -701,33 +727,39 @@ impl Vehicle {
         }
 
         let r = &self.road;
-        num(
+        ck.num(
             "road.rolling_coefficient",
             r.rolling_coefficient,
             NonNegative,
         )?;
-        num("road.grade_pct", r.grade_pct, Closed(-30.0, 30.0))?;
-        num(
+        ck.num("road.grade_pct", r.grade_pct, Closed(-30.0, 30.0))?;
+        ck.num(
             "road.adhesion_coefficient",
             r.adhesion_coefficient,
             OpenClosed(0.0, 1.5),
         )?;
-        num("wheel.radius_m", self.wheel.radius_m, Positive)?;
+        ck.num("wheel.radius_m", self.wheel.radius_m, Positive)?;
 
+        Ok(())
+    }
+
+    /// Gear ratios and the shift strategy.
+    fn check_gearbox(&self, ck: &Check) -> Result<(), SimError> {
+        use Allowed::*;
         let g = &self.gearbox;
         if g.ratios.is_empty() {
-            return Err(bad(
+            return Err(ck.bad(
                 "gearbox.ratios",
                 "[]".into(),
                 "at least one gear ratio".into(),
             ));
         }
         for (i, &x) in g.ratios.iter().enumerate() {
-            num(&format!("gearbox.ratios[{i}]"), x, Positive)?;
+            ck.num(&format!("gearbox.ratios[{i}]"), x, Positive)?;
         }
-        num("gearbox.axle_ratio", g.axle_ratio, Positive)?;
+        ck.num("gearbox.axle_ratio", g.axle_ratio, Positive)?;
         if g.selected_gear == 0 || usize::from(g.selected_gear) > g.ratios.len() {
-            return Err(bad(
+            return Err(ck.bad(
                 "gearbox.selected_gear",
                 g.selected_gear.to_string(),
                 format!("a gear from 1 to {}", g.ratios.len()),
@@ -736,14 +768,14 @@ impl Vehicle {
 
         if g.shift == ShiftStrategy::Speed {
             let (Some(up), Some(down)) = (g.upshift_rpm, g.downshift_rpm) else {
-                return Err(bad(
+                return Err(ck.bad(
                     "gearbox.upshift_rpm",
                     "(missing)".into(),
                     "upshift_rpm and downshift_rpm with shift = \"speed\"".into(),
                 ));
             };
-            num("gearbox.downshift_rpm", down, Positive)?;
-            num(
+            ck.num("gearbox.downshift_rpm", down, Positive)?;
+            ck.num(
                 "gearbox.upshift_rpm",
                 up,
                 OpenClosed(down, self.motor.max_speed_rpm),
@@ -752,7 +784,7 @@ impl Vehicle {
                 // After an upshift the motor must still turn faster than the downshift speed,
                 // or the gearbox would shift back at once.
                 if w[1] >= w[0] || up * w[1] / w[0] <= down {
-                    return Err(bad(
+                    return Err(ck.bad(
                         &format!("gearbox.ratios[{}]", i + 1),
                         w[1].to_string(),
                         format!(
@@ -765,108 +797,120 @@ impl Vehicle {
                 }
             }
         } else if let Some(x) = g.upshift_rpm.or(g.downshift_rpm) {
-            return Err(bad(
+            return Err(ck.bad(
                 "gearbox.upshift_rpm",
                 x.to_string(),
                 "shift speeds only with shift = \"speed\"".into(),
             ));
         }
 
+        Ok(())
+    }
+
+    /// Driveline losses and inertias, and the motor.
+    fn check_driveline_motor(&self, ck: &Check) -> Result<(), SimError> {
+        use Allowed::*;
         let d = &self.driveline;
-        num("driveline.efficiency", d.efficiency, OpenClosed(0.0, 1.0))?;
-        num("driveline.loss_torque_nm", d.loss_torque_nm, NonNegative)?;
-        num(
+        ck.num("driveline.efficiency", d.efficiency, OpenClosed(0.0, 1.0))?;
+        ck.num("driveline.loss_torque_nm", d.loss_torque_nm, NonNegative)?;
+        ck.num(
             "driveline.wheel_inertia_kg_m2",
             d.wheel_inertia_kg_m2,
             NonNegative,
         )?;
-        num(
+        ck.num(
             "driveline.motor_inertia_kg_m2",
             d.motor_inertia_kg_m2,
             NonNegative,
         )?;
 
         let mo = &self.motor;
-        num("motor.peak_torque_nm", mo.peak_torque_nm, Positive)?;
-        num("motor.peak_power_kw", mo.peak_power_kw, Positive)?;
-        num("motor.base_speed_rpm", mo.base_speed_rpm, Positive)?;
-        num(
+        ck.num("motor.peak_torque_nm", mo.peak_torque_nm, Positive)?;
+        ck.num("motor.peak_power_kw", mo.peak_power_kw, Positive)?;
+        ck.num("motor.base_speed_rpm", mo.base_speed_rpm, Positive)?;
+        ck.num(
             "motor.max_speed_rpm",
             mo.max_speed_rpm,
             Open(mo.base_speed_rpm, f64::INFINITY),
         )?;
-        num("motor.k_c_w_per_nm2", mo.k_c_w_per_nm2, NonNegative)?;
-        num("motor.k_i_w_s_per_rad", mo.k_i_w_s_per_rad, NonNegative)?;
-        num("motor.k_w_w_s3_per_rad3", mo.k_w_w_s3_per_rad3, NonNegative)?;
-        num("motor.constant_loss_w", mo.constant_loss_w, NonNegative)?;
-        num(
+        ck.num("motor.k_c_w_per_nm2", mo.k_c_w_per_nm2, NonNegative)?;
+        ck.num("motor.k_i_w_s_per_rad", mo.k_i_w_s_per_rad, NonNegative)?;
+        ck.num("motor.k_w_w_s3_per_rad3", mo.k_w_w_s3_per_rad3, NonNegative)?;
+        ck.num("motor.constant_loss_w", mo.constant_loss_w, NonNegative)?;
+        ck.num(
             "motor.regen_torque_fraction",
             mo.regen_torque_fraction,
             Closed(0.0, 1.0),
         )?;
         if let (Some(name), None) = (&mo.efficiency_map_csv, &mo.efficiency_map) {
-            return Err(bad(
+            return Err(ck.bad(
                 "motor.efficiency_map_csv",
                 name.clone(),
                 "a map loaded with the vehicle (Vehicle::load_efficiency_map)".into(),
             ));
         }
 
+        Ok(())
+    }
+
+    /// The battery: SoC window, cells or pack, OCV and resistance tables, thermal model.
+    fn check_battery(&self, ck: &Check) -> Result<(), SimError> {
+        use Allowed::*;
         let ba = &self.battery;
-        num("battery.soc_min_pct", ba.soc_min_pct, Closed(0.0, 100.0))?;
-        num(
+        ck.num("battery.soc_min_pct", ba.soc_min_pct, Closed(0.0, 100.0))?;
+        ck.num(
             "battery.soc_max_pct",
             ba.soc_max_pct,
             OpenClosed(ba.soc_min_pct, 100.0),
         )?;
-        num(
+        ck.num(
             "battery.soc_start_pct",
             ba.soc_start_pct,
             Closed(ba.soc_min_pct, ba.soc_max_pct),
         )?;
         match (&ba.cells, &ba.pack) {
             (Some(c), None) => {
-                num("battery.cells.voltage_v", c.voltage_v, Positive)?;
-                num("battery.cells.capacity_ah", c.capacity_ah, Positive)?;
-                num("battery.cells.resistance_ohm", c.resistance_ohm, Positive)?;
-                num(
+                ck.num("battery.cells.voltage_v", c.voltage_v, Positive)?;
+                ck.num("battery.cells.capacity_ah", c.capacity_ah, Positive)?;
+                ck.num("battery.cells.resistance_ohm", c.resistance_ohm, Positive)?;
+                ck.num(
                     "battery.cells.max_discharge_current_a",
                     c.max_discharge_current_a,
                     Positive,
                 )?;
-                num(
+                ck.num(
                     "battery.cells.max_charge_current_a",
                     c.max_charge_current_a,
                     Positive,
                 )?;
-                num("battery.cells.mass_kg", c.mass_kg, Positive)?;
+                ck.num("battery.cells.mass_kg", c.mass_kg, Positive)?;
                 for (key, n) in [
                     ("battery.cells.series", c.series),
                     ("battery.cells.parallel", c.parallel),
                 ] {
                     if n == 0 {
-                        return Err(bad(key, "0".into(), "a whole number ≥ 1".into()));
+                        return Err(ck.bad(key, "0".into(), "a whole number ≥ 1".into()));
                     }
                 }
             }
             (None, Some(p)) => {
-                num("battery.pack.voltage_v", p.voltage_v, Positive)?;
-                num("battery.pack.capacity_ah", p.capacity_ah, Positive)?;
-                num("battery.pack.resistance_ohm", p.resistance_ohm, Positive)?;
-                num(
+                ck.num("battery.pack.voltage_v", p.voltage_v, Positive)?;
+                ck.num("battery.pack.capacity_ah", p.capacity_ah, Positive)?;
+                ck.num("battery.pack.resistance_ohm", p.resistance_ohm, Positive)?;
+                ck.num(
                     "battery.pack.max_discharge_current_a",
                     p.max_discharge_current_a,
                     Positive,
                 )?;
-                num(
+                ck.num(
                     "battery.pack.max_charge_current_a",
                     p.max_charge_current_a,
                     Positive,
                 )?;
-                num("battery.pack.mass_kg", p.mass_kg, Positive)?;
+                ck.num("battery.pack.mass_kg", p.mass_kg, Positive)?;
             }
             (c, _) => {
-                return Err(bad(
+                return Err(ck.bad(
                     "battery.cells",
                     if c.is_some() {
                         "cells and pack"
@@ -883,14 +927,14 @@ impl Vehicle {
             match (o.curve, &o.soc_pct, &o.voltage_v) {
                 (Some(_), None, None) => {}
                 (None, Some(s), Some(v)) => {
-                    soc_axis("battery.ocv.soc_pct", s)?;
-                    same_len("battery.ocv.voltage_v", v.len(), s.len())?;
+                    ck.soc_axis("battery.ocv.soc_pct", s)?;
+                    ck.same_len("battery.ocv.voltage_v", v.len(), s.len())?;
                     for (i, &x) in v.iter().enumerate() {
-                        num(&format!("battery.ocv.voltage_v[{i}]"), x, Positive)?;
+                        ck.num(&format!("battery.ocv.voltage_v[{i}]"), x, Positive)?;
                     }
                 }
                 _ => {
-                    return Err(bad(
+                    return Err(ck.bad(
                         "battery.ocv",
                         "(see battery.ocv)".into(),
                         "either curve, or soc_pct and voltage_v".into(),
@@ -899,40 +943,42 @@ impl Vehicle {
             }
         }
         if let Some(r) = &ba.resistance {
-            soc_axis("battery.resistance.soc_pct", &r.soc_pct)?;
-            axis("battery.resistance.temperature_c", &r.temperature_c)?;
-            same_len(
+            ck.soc_axis("battery.resistance.soc_pct", &r.soc_pct)?;
+            ck.axis("battery.resistance.temperature_c", &r.temperature_c)?;
+            ck.same_len(
                 "battery.resistance.resistance_ohm",
                 r.resistance_ohm.len(),
                 r.temperature_c.len(),
             )?;
             for (j, row) in r.resistance_ohm.iter().enumerate() {
                 let key = format!("battery.resistance.resistance_ohm[{j}]");
-                same_len(&key, row.len(), r.soc_pct.len())?;
+                ck.same_len(&key, row.len(), r.soc_pct.len())?;
                 for (i, &x) in row.iter().enumerate() {
-                    num(&format!("{key}[{i}]"), x, Positive)?;
+                    ck.num(&format!("{key}[{i}]"), x, Positive)?;
                 }
             }
         }
         if let Some(t) = &ba.thermal {
             match (t.heat_capacity_j_per_k, t.specific_heat_j_per_kg_k) {
-                (Some(c), None) => num("battery.thermal.heat_capacity_j_per_k", c, Positive)?,
-                (None, Some(c)) => num("battery.thermal.specific_heat_j_per_kg_k", c, Positive)?,
+                (Some(c), None) => ck.num("battery.thermal.heat_capacity_j_per_k", c, Positive)?,
+                (None, Some(c)) => {
+                    ck.num("battery.thermal.specific_heat_j_per_kg_k", c, Positive)?
+                }
                 _ => {
-                    return Err(bad(
+                    return Err(ck.bad(
                         "battery.thermal.heat_capacity_j_per_k",
                         "(see battery.thermal)".into(),
                         "either heat_capacity_j_per_k or specific_heat_j_per_kg_k".into(),
                     ))
                 }
             }
-            num(
+            ck.num(
                 "battery.thermal.thermal_resistance_k_per_w",
                 t.thermal_resistance_k_per_w,
                 Positive,
             )?;
             if let Some(x) = t.start_temperature_c {
-                num(
+                ck.num(
                     "battery.thermal.start_temperature_c",
                     x,
                     Closed(-60.0, 100.0),
@@ -940,39 +986,45 @@ impl Vehicle {
             }
         }
 
+        Ok(())
+    }
+
+    /// Power limits, solver, FASTSim parts, auxiliaries, ambient, axles, brakes and driver.
+    fn check_the_rest(&self, ck: &Check) -> Result<(), SimError> {
+        use Allowed::*;
         let l = &self.limits;
         if let Some(p) = l.max_discharge_power_kw {
-            num("limits.max_discharge_power_kw", p, Positive)?;
+            ck.num("limits.max_discharge_power_kw", p, Positive)?;
         }
         if let Some(p) = l.max_charge_power_kw {
-            num("limits.max_charge_power_kw", p, Positive)?;
+            ck.num("limits.max_charge_power_kw", p, Positive)?;
         }
-        num(
+        ck.num(
             "solver.max_step_s",
             self.solver.max_step_s,
             Closed(0.0, 10.0),
         )?;
-        num(
+        ck.num(
             "solver.power_step_kw",
             self.solver.power_step_kw,
             NonNegative,
         )?;
 
         if let Some(f) = &self.fastsim {
-            f.validate(origin)?;
+            f.validate(ck.origin)?;
         }
-        num("aux.power_w", self.aux.power_w, NonNegative)?;
+        ck.num("aux.power_w", self.aux.power_w, NonNegative)?;
         match (&self.aux.hvac_temperature_c, &self.aux.hvac_power_w) {
             (None, None) => {}
             (Some(t), Some(p)) => {
-                axis("aux.hvac_temperature_c", t)?;
-                same_len("aux.hvac_power_w", p.len(), t.len())?;
+                ck.axis("aux.hvac_temperature_c", t)?;
+                ck.same_len("aux.hvac_power_w", p.len(), t.len())?;
                 for (i, &x) in p.iter().enumerate() {
-                    num(&format!("aux.hvac_power_w[{i}]"), x, NonNegative)?;
+                    ck.num(&format!("aux.hvac_power_w[{i}]"), x, NonNegative)?;
                 }
             }
             (t, _) => {
-                return Err(bad(
+                return Err(ck.bad(
                     if t.is_some() {
                         "aux.hvac_power_w"
                     } else {
@@ -984,27 +1036,27 @@ impl Vehicle {
             }
         }
         let am = &self.ambient;
-        num(
+        ck.num(
             "ambient.temperature_c",
             am.temperature_c,
             Closed(-60.0, 60.0),
         )?;
-        num(
+        ck.num(
             "ambient.altitude_m",
             am.altitude_m,
             Closed(-500.0, 11_000.0),
         )?;
         if let Some(ax) = &self.axles {
-            num("axles.wheelbase_m", ax.wheelbase_m, Positive)?;
-            num(
+            ck.num("axles.wheelbase_m", ax.wheelbase_m, Positive)?;
+            ck.num(
                 "axles.cg_to_front_axle_m",
                 ax.cg_to_front_axle_m,
                 Open(0.0, ax.wheelbase_m),
             )?;
-            num("axles.cg_height_m", ax.cg_height_m, Positive)?;
+            ck.num("axles.cg_height_m", ax.cg_height_m, Positive)?;
             let mu_h_l = self.road.adhesion_coefficient * ax.cg_height_m / ax.wheelbase_m;
             if ax.driven == DrivenAxle::Rear && mu_h_l >= 1.0 {
-                return Err(bad(
+                return Err(ck.bad(
                     "axles.cg_height_m",
                     ax.cg_height_m.to_string(),
                     format!(
@@ -1014,20 +1066,20 @@ impl Vehicle {
                 ));
             }
         }
-        num(
+        ck.num(
             "brakes.regen_share",
             self.brakes.regen_share,
             Closed(0.0, 1.0),
         )?;
-        num(
+        ck.num(
             "brakes.regen_cutoff_speed_mps",
             self.brakes.regen_cutoff_speed_mps,
             NonNegative,
         )?;
-        num("driver.kp_per_mps", self.driver.kp_per_mps, Positive)?;
-        num("driver.ki_per_m", self.driver.ki_per_m, NonNegative)?;
+        ck.num("driver.kp_per_mps", self.driver.kp_per_mps, Positive)?;
+        ck.num("driver.ki_per_m", self.driver.ki_per_m, NonNegative)?;
         if self.driver.controller == ControllerKind::Pi && self.driver.ki_per_m == 0.0 {
-            return Err(bad(
+            return Err(ck.bad(
                 "driver.ki_per_m",
                 "0".into(),
                 "a number in (0, ∞) when controller = \"pi\"".into(),
