@@ -9,7 +9,7 @@
 use std::io::BufRead;
 
 use quick_xml::errors::{Error as XmlError, SyntaxError};
-use quick_xml::events::{BytesStart, Event};
+use quick_xml::events::{BytesStart, BytesText, Event};
 use quick_xml::Reader;
 
 use crate::gpscsv::parse_time_cell;
@@ -202,136 +202,148 @@ impl<R: BufRead> GpxFixes<R> {
         };
         self.line += memchr::memchr_iter(b'\n', raw).count() as u64;
         match ev {
-            Event::Start(ref e) | Event::Empty(ref e) => {
-                let empty = matches!(ev, Event::Empty(_));
-                let name = String::from_utf8_lossy(e.local_name().as_ref()).into_owned();
-                let mut out = None;
-                match name.as_str() {
-                    "gpx" => self.saw_gpx = true,
-                    "trk" => {
-                        self.in_trk = true;
-                        self.labels.push(String::new());
-                        self.points.push(0);
-                        self.untimed.push(0);
-                    }
-                    "trkpt" if self.in_trk => {
-                        let (lat, lon) = lat_lon(e).map_err(|(a, m)| self.err(line, Some(a), m))?;
-                        let f = Fix {
-                            lat_deg: lat,
-                            lon_deg: lon,
-                            time_s: f64::NAN,
-                            ..Fix::default()
-                        };
-                        if empty {
-                            out = self.finish_point(f);
-                        } else {
-                            self.point = Some((f, line));
-                        }
-                    }
-                    "wpt" => self.n_wpt += 1,
-                    "rtept" => self.n_rtept += 1,
-                    _ => {}
-                }
-                if !empty {
-                    self.slot = match (self.point.is_some(), name.as_str()) {
-                        (true, "ele") => Some(Slot::Ele),
-                        (true, "time") => Some(Slot::Time),
-                        (true, "speed") => Some(Slot::Speed),
-                        (true, "course") => Some(Slot::Course),
-                        (true, "fix") => Some(Slot::Fix),
-                        (true, "hdop") => Some(Slot::Hdop),
-                        (true, "sat") => Some(Slot::Sat),
-                        (false, "name")
-                            if self.in_trk && self.stack.last().is_some_and(|s| s == "trk") =>
-                        {
-                            Some(Slot::Name)
-                        }
-                        _ => None,
-                    };
-                    if self.stack.len() >= MAX_DEPTH {
-                        return Err(self.err(
-                            line,
-                            None,
-                            format!("elements nested deeper than {MAX_DEPTH}"),
-                        ));
-                    }
-                    self.stack.push(name);
-                }
-                Ok(out)
-            }
-            Event::Text(t) => {
-                let Some(s) = self.slot else { return Ok(None) };
-                let v = t
-                    .decode()
-                    .map_err(|e| self.err(line, None, format!("bad text: {e}")))?;
-                let v = v.trim();
-                if s == Slot::Name {
-                    if let Some(l) = self.labels.last_mut() {
-                        l.push_str(v);
-                    }
-                    return Ok(None);
-                }
-                let elem = self.stack.last().cloned();
-                let err = |m: String| IngestError::Text {
-                    origin: self.origin.clone(),
-                    line,
-                    column: elem.clone(),
-                    message: m,
-                };
-                let Some((p, _)) = self.point.as_mut() else {
-                    return Ok(None);
-                };
-                let number = || {
-                    v.parse::<f64>()
-                        .map_err(|_| err(format!("`{v}` is not a number")))
-                };
-                match s {
-                    Slot::Ele => p.alt_m = Some(number()?),
-                    Slot::Speed => p.speed_mps = Some(number()?),
-                    Slot::Course => p.course_deg = Some(number()?),
-                    Slot::Hdop => p.hdop = Some(number()?),
-                    Slot::Sat => p.satellites = Some(number()?.clamp(0.0, 65535.0) as u16),
-                    Slot::Fix => {
-                        p.fix_type = Some(match v {
-                            "none" => 0,
-                            "2d" => 2,
-                            "3d" | "pps" => 3,
-                            "dgps" => 4,
-                            _ => {
-                                return Err(err(format!(
-                                    "`{v}` is not a GPX fix (none, 2d, 3d, dgps, pps)"
-                                )))
-                            }
-                        })
-                    }
-                    Slot::Time => {
-                        let (t, utc) = parse_time_cell(v).map_err(err)?;
-                        p.time_s = t;
-                        p.utc_s = utc;
-                    }
-                    Slot::Name => {}
-                }
-                Ok(None)
-            }
-            Event::End(e) => {
-                let name = String::from_utf8_lossy(e.local_name().as_ref()).into_owned();
-                self.stack.pop();
-                self.slot = None;
-                match name.as_str() {
-                    "trkpt" => Ok(self.point.take().and_then(|(p, _)| self.finish_point(p))),
-                    "trk" => {
-                        self.in_trk = false;
-                        Ok(None)
-                    }
-                    _ => Ok(None),
-                }
-            }
+            Event::Start(ref e) => self.start_element(e, false, line),
+            Event::Empty(ref e) => self.start_element(e, true, line),
+            Event::Text(t) => self.text(&t, line),
+            Event::End(e) => Ok(self.end_element(e.local_name().as_ref())),
             Event::Eof => {
                 self.done = true;
                 self.eof = true;
                 Ok(None)
             }
             _ => Ok(None),
+        }
+    }
+
+    /// A start (or empty) element: a track, a point, or a point's field.
+    fn start_element(
+        &mut self,
+        e: &BytesStart,
+        empty: bool,
+        line: u64,
+    ) -> Result<Option<TrackFix>, IngestError> {
+        let name = String::from_utf8_lossy(e.local_name().as_ref()).into_owned();
+        let mut out = None;
+        match name.as_str() {
+            "gpx" => self.saw_gpx = true,
+            "trk" => {
+                self.in_trk = true;
+                self.labels.push(String::new());
+                self.points.push(0);
+                self.untimed.push(0);
+            }
+            "trkpt" if self.in_trk => {
+                let (lat, lon) = lat_lon(e).map_err(|(a, m)| self.err(line, Some(a), m))?;
+                let f = Fix {
+                    lat_deg: lat,
+                    lon_deg: lon,
+                    time_s: f64::NAN,
+                    ..Fix::default()
+                };
+                if empty {
+                    out = self.finish_point(f);
+                } else {
+                    self.point = Some((f, line));
+                }
+            }
+            "wpt" => self.n_wpt += 1,
+            "rtept" => self.n_rtept += 1,
+            _ => {}
+        }
+        if !empty {
+            self.slot = match (self.point.is_some(), name.as_str()) {
+                (true, "ele") => Some(Slot::Ele),
+                (true, "time") => Some(Slot::Time),
+                (true, "speed") => Some(Slot::Speed),
+                (true, "course") => Some(Slot::Course),
+                (true, "fix") => Some(Slot::Fix),
+                (true, "hdop") => Some(Slot::Hdop),
+                (true, "sat") => Some(Slot::Sat),
+                (false, "name") if self.in_trk && self.stack.last().is_some_and(|s| s == "trk") => {
+                    Some(Slot::Name)
+                }
+                _ => None,
+            };
+            if self.stack.len() >= MAX_DEPTH {
+                return Err(self.err(
+                    line,
+                    None,
+                    format!("elements nested deeper than {MAX_DEPTH}"),
+                ));
+            }
+            self.stack.push(name);
+        }
+        Ok(out)
+    }
+
+    /// Text inside the element the last start opened: a point's field or a track's name.
+    fn text(&mut self, t: &BytesText, line: u64) -> Result<Option<TrackFix>, IngestError> {
+        let Some(s) = self.slot else { return Ok(None) };
+        let v = t
+            .decode()
+            .map_err(|e| self.err(line, None, format!("bad text: {e}")))?;
+        let v = v.trim();
+        if s == Slot::Name {
+            if let Some(l) = self.labels.last_mut() {
+                l.push_str(v);
+            }
+            return Ok(None);
+        }
+        let elem = self.stack.last().cloned();
+        let err = |m: String| IngestError::Text {
+            origin: self.origin.clone(),
+            line,
+            column: elem.clone(),
+            message: m,
+        };
+        let Some((p, _)) = self.point.as_mut() else {
+            return Ok(None);
+        };
+        let number = || {
+            v.parse::<f64>()
+                .map_err(|_| err(format!("`{v}` is not a number")))
+        };
+        match s {
+            Slot::Ele => p.alt_m = Some(number()?),
+            Slot::Speed => p.speed_mps = Some(number()?),
+            Slot::Course => p.course_deg = Some(number()?),
+            Slot::Hdop => p.hdop = Some(number()?),
+            Slot::Sat => p.satellites = Some(number()?.clamp(0.0, 65535.0) as u16),
+            Slot::Fix => {
+                p.fix_type = Some(match v {
+                    "none" => 0,
+                    "2d" => 2,
+                    "3d" | "pps" => 3,
+                    "dgps" => 4,
+                    _ => {
+                        return Err(err(format!(
+                            "`{v}` is not a GPX fix (none, 2d, 3d, dgps, pps)"
+                        )))
+                    }
+                })
+            }
+            Slot::Time => {
+                let (t, utc) = parse_time_cell(v).map_err(err)?;
+                p.time_s = t;
+                p.utc_s = utc;
+            }
+            Slot::Name => {}
+        }
+        Ok(None)
+    }
+
+    /// An end element: a finished point, or the end of a track.
+    fn end_element(&mut self, local: &[u8]) -> Option<TrackFix> {
+        let name = String::from_utf8_lossy(local).into_owned();
+        self.stack.pop();
+        self.slot = None;
+        match name.as_str() {
+            "trkpt" => self.point.take().and_then(|(p, _)| self.finish_point(p)),
+            "trk" => {
+                self.in_trk = false;
+                None
+            }
+            _ => None,
         }
     }
 }
