@@ -186,7 +186,6 @@ fn coarsen(lat: f64, lon: f64, grid_m: f64) -> (f64, f64) {
 /// A segment without any position is kept whole (and reported so).
 pub fn apply_privacy(trace: &Trace, opts: &PrivacyOptions) -> (Trace, PrivacyReport) {
     let mut points = Vec::with_capacity(trace.points.len());
-    let mut segments = Vec::new();
     let endpoints: Vec<(f64, f64)> = trace
         .segments()
         .flat_map(|s| {
@@ -198,130 +197,10 @@ pub fn apply_privacy(trace: &Trace, opts: &PrivacyOptions) -> (Trace, PrivacyRep
         .flatten()
         .collect();
     let near = |q: (f64, f64)| endpoints.iter().any(|&e| within(q, e, opts.radius_m));
-    for seg in trace.segments() {
-        let index = seg.first().map_or(0, |p| p.segment);
-        let ends = (
-            seg.iter().find_map(TracePoint::position),
-            seg.iter().rev().find_map(TracePoint::position),
-        );
-        let (Some(a), Some(b)) = ends else {
-            points.extend_from_slice(seg);
-            segments.push(SegmentPrivacy {
-                index,
-                kept: true,
-                no_positions: true,
-                start_removed_s: 0.0,
-                start_removed_m: 0.0,
-                end_removed_s: 0.0,
-                end_removed_m: 0.0,
-                samples_removed: 0,
-                positions_hidden: 0,
-                kept_s: span_s(seg),
-                kept_m: integral_m(seg),
-            });
-            continue;
-        };
-        let outside = |p: &TracePoint, c: (f64, f64)| {
-            p.position().is_some_and(|q| !within(q, c, opts.radius_m))
-        };
-        let first = seg.iter().position(|p| outside(p, a));
-        let last = seg.iter().rposition(|p| outside(p, b));
-        let (i, j) = match (first, last) {
-            (Some(i), Some(j)) if i <= j => (i, j),
-            _ if opts.ends == Ends::Mask => {
-                points.extend(seg.iter().map(|p| TracePoint {
-                    lat_deg: f64::NAN,
-                    lon_deg: f64::NAN,
-                    ..*p
-                }));
-                segments.push(SegmentPrivacy {
-                    index,
-                    kept: true,
-                    no_positions: false,
-                    start_removed_s: span_s(seg),
-                    start_removed_m: integral_m(seg),
-                    end_removed_s: 0.0,
-                    end_removed_m: 0.0,
-                    samples_removed: 0,
-                    positions_hidden: seg.len(),
-                    kept_s: span_s(seg),
-                    kept_m: integral_m(seg),
-                });
-                continue;
-            }
-            _ => {
-                segments.push(SegmentPrivacy {
-                    index,
-                    kept: false,
-                    no_positions: false,
-                    start_removed_s: span_s(seg),
-                    start_removed_m: integral_m(seg),
-                    end_removed_s: 0.0,
-                    end_removed_m: 0.0,
-                    samples_removed: seg.len(),
-                    positions_hidden: 0,
-                    kept_s: 0.0,
-                    kept_m: 0.0,
-                });
-                continue;
-            }
-        };
-        let mut hidden = 0;
-        let masked = |p: &TracePoint| TracePoint {
-            lat_deg: f64::NAN,
-            lon_deg: f64::NAN,
-            ..*p
-        };
-        if opts.ends == Ends::Mask {
-            points.extend(seg[..i].iter().map(masked));
-            hidden += i;
-        }
-        for p in &seg[i..=j] {
-            let mut p = *p;
-            let pos = p.position().map(|(lat, lon)| match opts.positions {
-                Positions::Keep => Some((lat, lon)),
-                Positions::Drop => None,
-                Positions::Coarsen { grid_m } => Some(coarsen(lat, lon, grid_m)),
-            });
-            let pos = match pos {
-                // Checked after coarsening too: a cell centre can fall inside a zone.
-                Some(Some(q)) if near(q) || p.position().is_some_and(near) => {
-                    hidden += 1;
-                    None
-                }
-                Some(q) => q,
-                None => None,
-            };
-            (p.lat_deg, p.lon_deg) = pos.unwrap_or((f64::NAN, f64::NAN));
-            points.push(p);
-        }
-        let mask = opts.ends == Ends::Mask;
-        if mask {
-            points.extend(seg[j + 1..].iter().map(masked));
-            hidden += seg.len() - 1 - j;
-        }
-        segments.push(SegmentPrivacy {
-            index,
-            kept: true,
-            no_positions: false,
-            start_removed_s: span_s(&seg[..=i]),
-            start_removed_m: integral_m(&seg[..=i]),
-            end_removed_s: span_s(&seg[j..]),
-            end_removed_m: integral_m(&seg[j..]),
-            samples_removed: if mask { 0 } else { seg.len() - (j + 1 - i) },
-            positions_hidden: hidden,
-            kept_s: if mask {
-                span_s(seg)
-            } else {
-                span_s(&seg[i..=j])
-            },
-            kept_m: if mask {
-                integral_m(seg)
-            } else {
-                integral_m(&seg[i..=j])
-            },
-        });
-    }
+    let segments: Vec<SegmentPrivacy> = trace
+        .segments()
+        .map(|seg| scrub_segment(seg, opts, &near, &mut points))
+        .collect();
     let mask = opts.ends == Ends::Mask;
     let report = PrivacyReport {
         options: *opts,
@@ -347,6 +226,134 @@ pub fn apply_privacy(trace: &Trace, opts: &PrivacyOptions) -> (Trace, PrivacyRep
         points,
     };
     (out, report)
+}
+
+/// One segment of [`apply_privacy`]: its kept samples appended to `points`, what was removed
+/// reported. `near` says whether a position lies in any end zone of the trace.
+fn scrub_segment(
+    seg: &[TracePoint],
+    opts: &PrivacyOptions,
+    near: &dyn Fn((f64, f64)) -> bool,
+    points: &mut Vec<TracePoint>,
+) -> SegmentPrivacy {
+    let index = seg.first().map_or(0, |p| p.segment);
+    let ends = (
+        seg.iter().find_map(TracePoint::position),
+        seg.iter().rev().find_map(TracePoint::position),
+    );
+    let (Some(a), Some(b)) = ends else {
+        points.extend_from_slice(seg);
+        return SegmentPrivacy {
+            index,
+            kept: true,
+            no_positions: true,
+            start_removed_s: 0.0,
+            start_removed_m: 0.0,
+            end_removed_s: 0.0,
+            end_removed_m: 0.0,
+            samples_removed: 0,
+            positions_hidden: 0,
+            kept_s: span_s(seg),
+            kept_m: integral_m(seg),
+        };
+    };
+    let outside =
+        |p: &TracePoint, c: (f64, f64)| p.position().is_some_and(|q| !within(q, c, opts.radius_m));
+    let first = seg.iter().position(|p| outside(p, a));
+    let last = seg.iter().rposition(|p| outside(p, b));
+    let (i, j) = match (first, last) {
+        (Some(i), Some(j)) if i <= j => (i, j),
+        _ if opts.ends == Ends::Mask => {
+            points.extend(seg.iter().map(|p| TracePoint {
+                lat_deg: f64::NAN,
+                lon_deg: f64::NAN,
+                ..*p
+            }));
+            return SegmentPrivacy {
+                index,
+                kept: true,
+                no_positions: false,
+                start_removed_s: span_s(seg),
+                start_removed_m: integral_m(seg),
+                end_removed_s: 0.0,
+                end_removed_m: 0.0,
+                samples_removed: 0,
+                positions_hidden: seg.len(),
+                kept_s: span_s(seg),
+                kept_m: integral_m(seg),
+            };
+        }
+        _ => {
+            return SegmentPrivacy {
+                index,
+                kept: false,
+                no_positions: false,
+                start_removed_s: span_s(seg),
+                start_removed_m: integral_m(seg),
+                end_removed_s: 0.0,
+                end_removed_m: 0.0,
+                samples_removed: seg.len(),
+                positions_hidden: 0,
+                kept_s: 0.0,
+                kept_m: 0.0,
+            };
+        }
+    };
+    let mut hidden = 0;
+    let masked = |p: &TracePoint| TracePoint {
+        lat_deg: f64::NAN,
+        lon_deg: f64::NAN,
+        ..*p
+    };
+    if opts.ends == Ends::Mask {
+        points.extend(seg[..i].iter().map(masked));
+        hidden += i;
+    }
+    for p in &seg[i..=j] {
+        let mut p = *p;
+        let pos = p.position().map(|(lat, lon)| match opts.positions {
+            Positions::Keep => Some((lat, lon)),
+            Positions::Drop => None,
+            Positions::Coarsen { grid_m } => Some(coarsen(lat, lon, grid_m)),
+        });
+        let pos = match pos {
+            // Checked after coarsening too: a cell centre can fall inside a zone.
+            Some(Some(q)) if near(q) || p.position().is_some_and(near) => {
+                hidden += 1;
+                None
+            }
+            Some(q) => q,
+            None => None,
+        };
+        (p.lat_deg, p.lon_deg) = pos.unwrap_or((f64::NAN, f64::NAN));
+        points.push(p);
+    }
+    let mask = opts.ends == Ends::Mask;
+    if mask {
+        points.extend(seg[j + 1..].iter().map(masked));
+        hidden += seg.len() - 1 - j;
+    }
+    SegmentPrivacy {
+        index,
+        kept: true,
+        no_positions: false,
+        start_removed_s: span_s(&seg[..=i]),
+        start_removed_m: integral_m(&seg[..=i]),
+        end_removed_s: span_s(&seg[j..]),
+        end_removed_m: integral_m(&seg[j..]),
+        samples_removed: if mask { 0 } else { seg.len() - (j + 1 - i) },
+        positions_hidden: hidden,
+        kept_s: if mask {
+            span_s(seg)
+        } else {
+            span_s(&seg[i..=j])
+        },
+        kept_m: if mask {
+            integral_m(seg)
+        } else {
+            integral_m(&seg[i..=j])
+        },
+    }
 }
 
 #[cfg(test)]
