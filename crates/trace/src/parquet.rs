@@ -216,14 +216,9 @@ fn read_parquet_from<R: parquet::file::reader::ChunkReader + 'static>(
     origin: String,
     r: R,
 ) -> Result<Vec<Trace>, TraceError> {
-    let bad = |row: Option<u64>, column: Option<&str>, message: String| TraceError::Parquet {
-        origin: origin.clone(),
-        row,
-        column: column.map(str::to_string),
-        message,
-    };
+    let o = Origin(&origin);
     let builder = ParquetRecordBatchReaderBuilder::try_new(r)
-        .map_err(|e| bad(None, None, format!("not a readable Parquet file: {e}")))?;
+        .map_err(|e| o.bad(None, None, format!("not a readable Parquet file: {e}")))?;
     let start_utc_s = builder
         .metadata()
         .file_metadata()
@@ -234,176 +229,32 @@ fn read_parquet_from<R: parquet::file::reader::ChunkReader + 'static>(
         .filter(|v| v.is_finite());
     let schema = builder.schema().clone();
     let has = |n: &str| schema.field_with_name(n).is_ok();
-    let (speed_col, speed_per_mps) = if has("speed_kmh") {
+    let speed = if has("speed_kmh") {
         ("speed_kmh", KMH_PER_MPS)
     } else if has("speed_mps") {
         ("speed_mps", 1.0)
     } else {
-        return Err(bad(
-            None,
-            None,
-            "no `speed_kmh` (or `speed_mps`) column".into(),
-        ));
+        return Err(o.bad(None, None, "no `speed_kmh` (or `speed_mps`) column".into()));
     };
     if !has("time_s") {
-        return Err(bad(None, None, "no `time_s` column".into()));
+        return Err(o.bad(None, None, "no `time_s` column".into()));
     }
     let reader = builder
         .with_batch_size(BATCH_ROWS)
         .build()
-        .map_err(|e| bad(None, None, format!("cannot read: {e}")))?;
+        .map_err(|e| o.bad(None, None, format!("cannot read: {e}")))?;
     let mut check = Check::default();
     let mut points = Vec::new();
     let mut row0: u64 = 0;
     for batch in reader {
-        let batch = batch.map_err(|e| bad(None, None, format!("cannot read rows: {e}")))?;
-        let col = |n: &str| batch.column_by_name(n);
-        let floats = |n: &str| -> Result<Option<Vec<Option<f64>>>, TraceError> {
-            col(n)
-                .map(|a| {
-                    floats(a).ok_or_else(|| {
-                        bad(
-                            None,
-                            Some(n),
-                            format!("type {} is not a number", a.data_type()),
-                        )
-                    })
-                })
-                .transpose()
-        };
-        let ints = |n: &str| -> Result<Option<Vec<Option<i64>>>, TraceError> {
-            col(n)
-                .map(|a| {
-                    ints(a).ok_or_else(|| {
-                        bad(
-                            None,
-                            Some(n),
-                            format!("type {} is not an integer", a.data_type()),
-                        )
-                    })
-                })
-                .transpose()
-        };
-        let time = floats("time_s")?.unwrap_or_default();
-        let speed = floats(speed_col)?.unwrap_or_default();
-        let segment = ints("segment")?;
-        let lat = floats("lat_deg")?;
-        let lon = floats("lon_deg")?;
-        let alt = match floats("altitude_m")? {
-            Some(a) => Some(a),
-            None => floats("alt_m")?,
-        };
-        let grade = floats("grade_pct")?;
-        let fix = ints("fix_type")?;
-        let filled = col("filled")
-            .map(|a| {
-                flags(a).ok_or_else(|| {
-                    bad(
-                        None,
-                        Some("filled"),
-                        format!("type {} is not a boolean", a.data_type()),
-                    )
-                })
-            })
-            .transpose()?;
+        let batch = batch.map_err(|e| o.bad(None, None, format!("cannot read rows: {e}")))?;
+        let cols = BatchColumns::of(&batch, speed.0, o)?;
         for i in 0..batch.num_rows() {
             let row = Some(row0 + i as u64 + 1);
-            let at = |v: &Option<Vec<Option<f64>>>| v.as_ref().and_then(|v| v.get(i).copied()?);
-            let need = |v: &[Option<f64>], n: &str| -> Result<f64, TraceError> {
-                match v.get(i).copied().flatten() {
-                    Some(x) if x.is_finite() => Ok(x),
-                    Some(x) => Err(bad(row, Some(n), format!("{x} is not a finite number"))),
-                    None => Err(bad(row, Some(n), "null; a value is required".into())),
-                }
-            };
-            let finite = |x: Option<f64>, n: &str| -> Result<Option<f64>, TraceError> {
-                match x {
-                    Some(x) if !x.is_finite() => {
-                        Err(bad(row, Some(n), format!("{x} is not a finite number")))
-                    }
-                    x => Ok(x),
-                }
-            };
-            let t = need(&time, "time_s")?;
-            let v = need(&speed, speed_col)?;
-            if v < 0.0 {
-                return Err(bad(row, Some(speed_col), format!("speed {v} is negative")));
-            }
-            let mut p = TracePoint::new(t, v / speed_per_mps);
-            if let Some(s) = &segment {
-                p.segment = match s.get(i).copied().flatten() {
-                    Some(s) => u32::try_from(s).map_err(|_| {
-                        bad(
-                            row,
-                            Some("segment"),
-                            format!("{s} is not a segment number (0 to 2³²−1)"),
-                        )
-                    })?,
-                    None => {
-                        return Err(bad(
-                            row,
-                            Some("segment"),
-                            "null; a segment number is required".into(),
-                        ))
-                    }
-                };
-            }
-            match (finite(at(&lat), "lat_deg")?, finite(at(&lon), "lon_deg")?) {
-                (Some(a), Some(b)) => {
-                    if !(-90.0..=90.0).contains(&a) {
-                        return Err(bad(
-                            row,
-                            Some("lat_deg"),
-                            format!("latitude {a}° is outside ±90°"),
-                        ));
-                    }
-                    if !(-180.0..=180.0).contains(&b) {
-                        return Err(bad(
-                            row,
-                            Some("lon_deg"),
-                            format!("longitude {b}° is outside ±180°"),
-                        ));
-                    }
-                    (p.lat_deg, p.lon_deg) = (a, b);
-                }
-                (None, None) => {}
-                (None, Some(_)) => {
-                    return Err(bad(
-                        row,
-                        Some("lat_deg"),
-                        "latitude is null but longitude is not".into(),
-                    ))
-                }
-                (Some(_), None) => {
-                    return Err(bad(
-                        row,
-                        Some("lon_deg"),
-                        "longitude is null but latitude is not".into(),
-                    ))
-                }
-            }
-            p.alt_m = finite(at(&alt), "altitude_m")?;
-            p.grade = finite(at(&grade), "grade_pct")?.map(|g| g / 100.0);
-            if let Some(f) = fix.as_ref().and_then(|f| f.get(i).copied().flatten()) {
-                p.fix_type = Some(u8::try_from(f).map_err(|_| {
-                    bad(
-                        row,
-                        Some("fix_type"),
-                        format!("{f} is not a fix type (0–255)"),
-                    )
-                })?);
-            }
-            if let Some(f) = &filled {
-                p.filled = match f.get(i).copied().flatten() {
-                    Some(b) => b,
-                    None => {
-                        return Err(bad(row, Some("filled"), "null; 0 or 1 is required".into()))
-                    }
-                };
-            }
+            let p = cols.point(i, speed, |c, m| o.bad(row, Some(c), m))?;
             check
                 .next(&p)
-                .map_err(|(c, m)| bad(row, Some(if c { "segment" } else { "time_s" }), m))?;
+                .map_err(|(c, m)| o.bad(row, Some(if c { "segment" } else { "time_s" }), m))?;
             points.push(p);
         }
         row0 += batch.num_rows() as u64;
@@ -413,6 +264,155 @@ fn read_parquet_from<R: parquet::file::reader::ChunkReader + 'static>(
         t.start_utc_s = start_utc_s;
     }
     Ok(out)
+}
+
+/// The file a Parquet error is about.
+#[derive(Clone, Copy)]
+struct Origin<'a>(&'a str);
+
+impl Origin<'_> {
+    fn bad(self, row: Option<u64>, column: Option<&str>, message: String) -> TraceError {
+        TraceError::Parquet {
+            origin: self.0.to_string(),
+            row,
+            column: column.map(str::to_string),
+            message,
+        }
+    }
+}
+
+/// One record batch's trace columns as values (a column the file lacks is `None`).
+struct BatchColumns {
+    time: Vec<Option<f64>>,
+    speed: Vec<Option<f64>>,
+    segment: Option<Vec<Option<i64>>>,
+    lat: Option<Vec<Option<f64>>>,
+    lon: Option<Vec<Option<f64>>>,
+    alt: Option<Vec<Option<f64>>>,
+    grade: Option<Vec<Option<f64>>>,
+    fix: Option<Vec<Option<i64>>>,
+    filled: Option<Vec<Option<bool>>>,
+}
+
+impl BatchColumns {
+    fn of(batch: &RecordBatch, speed_col: &str, o: Origin) -> Result<Self, TraceError> {
+        let col = |n: &str| batch.column_by_name(n);
+        let typed = |n: &str, a: &ArrayRef, what: &str| {
+            o.bad(
+                None,
+                Some(n),
+                format!("type {} is not {what}", a.data_type()),
+            )
+        };
+        let floats = |n: &str| -> Result<Option<Vec<Option<f64>>>, TraceError> {
+            col(n)
+                .map(|a| floats(a).ok_or_else(|| typed(n, a, "a number")))
+                .transpose()
+        };
+        let ints = |n: &str| -> Result<Option<Vec<Option<i64>>>, TraceError> {
+            col(n)
+                .map(|a| ints(a).ok_or_else(|| typed(n, a, "an integer")))
+                .transpose()
+        };
+        Ok(BatchColumns {
+            time: floats("time_s")?.unwrap_or_default(),
+            speed: floats(speed_col)?.unwrap_or_default(),
+            segment: ints("segment")?,
+            lat: floats("lat_deg")?,
+            lon: floats("lon_deg")?,
+            alt: match floats("altitude_m")? {
+                Some(a) => Some(a),
+                None => floats("alt_m")?,
+            },
+            grade: floats("grade_pct")?,
+            fix: ints("fix_type")?,
+            filled: col("filled")
+                .map(|a| flags(a).ok_or_else(|| typed("filled", a, "a boolean")))
+                .transpose()?,
+        })
+    }
+
+    /// Row `i` as a trace point; `bad(column, message)` makes the row's error.
+    fn point(
+        &self,
+        i: usize,
+        (speed_col, speed_per_mps): (&str, f64),
+        bad: impl Fn(&str, String) -> TraceError,
+    ) -> Result<TracePoint, TraceError> {
+        let at = |v: &Option<Vec<Option<f64>>>| v.as_ref().and_then(|v| v.get(i).copied()?);
+        let need = |v: &[Option<f64>], n: &str| -> Result<f64, TraceError> {
+            match v.get(i).copied().flatten() {
+                Some(x) if x.is_finite() => Ok(x),
+                Some(x) => Err(bad(n, format!("{x} is not a finite number"))),
+                None => Err(bad(n, "null; a value is required".into())),
+            }
+        };
+        let finite = |x: Option<f64>, n: &str| -> Result<Option<f64>, TraceError> {
+            match x {
+                Some(x) if !x.is_finite() => Err(bad(n, format!("{x} is not a finite number"))),
+                x => Ok(x),
+            }
+        };
+        let t = need(&self.time, "time_s")?;
+        let v = need(&self.speed, speed_col)?;
+        if v < 0.0 {
+            return Err(bad(speed_col, format!("speed {v} is negative")));
+        }
+        let mut p = TracePoint::new(t, v / speed_per_mps);
+        if let Some(s) = &self.segment {
+            p.segment = match s.get(i).copied().flatten() {
+                Some(s) => u32::try_from(s).map_err(|_| {
+                    bad(
+                        "segment",
+                        format!("{s} is not a segment number (0 to 2³²−1)"),
+                    )
+                })?,
+                None => return Err(bad("segment", "null; a segment number is required".into())),
+            };
+        }
+        match (
+            finite(at(&self.lat), "lat_deg")?,
+            finite(at(&self.lon), "lon_deg")?,
+        ) {
+            (Some(a), Some(b)) => {
+                if !(-90.0..=90.0).contains(&a) {
+                    return Err(bad("lat_deg", format!("latitude {a}° is outside ±90°")));
+                }
+                if !(-180.0..=180.0).contains(&b) {
+                    return Err(bad("lon_deg", format!("longitude {b}° is outside ±180°")));
+                }
+                (p.lat_deg, p.lon_deg) = (a, b);
+            }
+            (None, None) => {}
+            (None, Some(_)) => {
+                return Err(bad(
+                    "lat_deg",
+                    "latitude is null but longitude is not".into(),
+                ))
+            }
+            (Some(_), None) => {
+                return Err(bad(
+                    "lon_deg",
+                    "longitude is null but latitude is not".into(),
+                ))
+            }
+        }
+        p.alt_m = finite(at(&self.alt), "altitude_m")?;
+        p.grade = finite(at(&self.grade), "grade_pct")?.map(|g| g / 100.0);
+        if let Some(f) = self.fix.as_ref().and_then(|f| f.get(i).copied().flatten()) {
+            p.fix_type = Some(
+                u8::try_from(f)
+                    .map_err(|_| bad("fix_type", format!("{f} is not a fix type (0–255)")))?,
+            );
+        }
+        if let Some(f) = &self.filled {
+            p.filled = match f.get(i).copied().flatten() {
+                Some(b) => b,
+                None => return Err(bad("filled", "null; 0 or 1 is required".into())),
+            };
+        }
+        Ok(p)
+    }
 }
 
 /// Time strictly increasing within a segment, segments contiguous: the CSV reader's rules.
