@@ -323,3 +323,47 @@ fn the_ingest_table_fits_80_columns() {
         "{header}"
     );
 }
+
+#[test]
+fn the_sweep_tables_fit_80_columns() {
+    // The longest parameter name: each table still fits.
+    let o = bin()
+        .args([
+            "sweep",
+            "--param",
+            "rolling_coeff",
+            "--from",
+            "0.01",
+            "--to",
+            "0.015",
+            "--steps",
+            "2",
+            "--cycle",
+            "kathmandu",
+            "--cycle",
+            "udds",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8(o.stdout).unwrap();
+    for line in text.lines() {
+        assert!(
+            line.chars().count() <= 80,
+            "{} columns: {line}",
+            line.chars().count()
+        );
+    }
+    // Both tables, each with a row per value and cycle (2 × 2), under a header with units.
+    let forward = text.lines().position(|l| l == "Forward model:").unwrap();
+    let qs = text
+        .lines()
+        .position(|l| l.starts_with("Quasi-static demand"))
+        .unwrap();
+    assert_eq!(qs - forward, 1 + 1 + 4, "{text}");
+    assert_eq!(text.lines().count() - qs, 1 + 1 + 4, "{text}");
+    assert!(
+        text.contains("soc_end_pct") && text.contains("torque_nm"),
+        "{text}"
+    );
+}

@@ -604,31 +604,32 @@ fn run_sweep(a: SweepArgs) -> anyhow::Result<()> {
             rows: &rows,
         });
     }
-    let mut o = std::io::stdout().lock();
+    print_sweep(&mut std::io::stdout().lock(), name, &rows)?;
+    Ok(())
+}
+
+/// The sweep as two tables that fit 80 columns: the forward model's results, then the
+/// quasi-static demand (the study's section 4.3), each row keyed by value and cycle.
+fn print_sweep(
+    o: &mut impl Write,
+    name: &str,
+    rows: &[drivecycle_sim::SweepRow],
+) -> std::io::Result<()> {
+    let pw = name.len().max(8);
+    let cw = rows.iter().map(|r| r.cycle.len()).max().unwrap_or(0).max(5);
+    let value = |r: &drivecycle_sim::SweepRow| format!("{}", (r.value * 1e6).round() / 1e6);
+    writeln!(o, "Forward model:")?;
     writeln!(
         o,
-        "{:>10} {:<10} {:>11} {:>11} {:>9} | {:>10} {:>10} {:>8} {:>8} {:>9} {:>8}",
-        name,
-        "cycle",
-        "qs_torque",
-        "qs_peak_kw",
-        "qs_wh_km",
-        "torque_nm",
-        "peak_kw",
-        "wh_km",
-        "soc_end",
-        "range_km",
-        "i_max_a"
+        "{name:>pw$} {:<cw$} {:>9} {:>7} {:>6} {:>11} {:>8} {:>7}",
+        "cycle", "torque_nm", "peak_kw", "wh_km", "soc_end_pct", "range_km", "i_max_a"
     )?;
-    for r in &rows {
+    for r in rows {
         writeln!(
             o,
-            "{:>10} {:<10} {:>11.1} {:>11.2} {:>9.1} | {:>10.1} {:>10.2} {:>8.1} {:>8.2} {:>9} {:>8.1}",
-            format!("{}", (r.value * 1e6).round() / 1e6),
+            "{:>pw$} {:<cw$} {:>9.1} {:>7.2} {:>6.1} {:>11.2} {:>8} {:>7.1}",
+            value(r),
             r.cycle,
-            r.qs_max_torque_nm,
-            r.qs_peak_power_kw,
-            r.qs_wh_per_km,
             r.max_torque_nm,
             r.peak_motor_power_kw,
             r.wh_per_km,
@@ -639,8 +640,24 @@ fn run_sweep(a: SweepArgs) -> anyhow::Result<()> {
     }
     writeln!(
         o,
-        "qs_: quasi-static demand in the selected gear (study section 4.3); the rest: forward model"
+        "Quasi-static demand in the selected gear (study section 4.3):"
     )?;
+    writeln!(
+        o,
+        "{name:>pw$} {:<cw$} {:>9} {:>7} {:>6}",
+        "cycle", "torque_nm", "peak_kw", "wh_km"
+    )?;
+    for r in rows {
+        writeln!(
+            o,
+            "{:>pw$} {:<cw$} {:>9.1} {:>7.2} {:>6.1}",
+            value(r),
+            r.cycle,
+            r.qs_max_torque_nm,
+            r.qs_peak_power_kw,
+            r.qs_wh_per_km
+        )?;
+    }
     Ok(())
 }
 
