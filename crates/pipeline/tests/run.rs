@@ -227,7 +227,9 @@ fn the_report_has_every_section_from_the_typed_results() {
     let stems: Vec<&str> = c.charts.iter().map(|(s, _)| s.as_str()).collect();
     assert!(!stems.contains(&"route"));
     assert_eq!(stems.len(), 22 + 2 * 4, "{stems:?}");
-    let rendered = drivecycle_pipeline::report::render(&back, false, &mut |_| {}).expect("render");
+    let rendered =
+        drivecycle_pipeline::report::render(&back, false, &mut drivecycle_pipeline::Quiet)
+            .expect("render");
     assert_eq!(
         rendered.files.last().map(|f| f.path.as_str()),
         Some(files::REPORT_HTML)

@@ -46,7 +46,11 @@ impl Commands {
         // is named with its line) and before anything is written.
         let results = folder::read(&a.dir)?;
         let run = folder::check_manifest(&a.dir)?;
-        let r = drivecycle_pipeline::report::render(&results, !a.no_png, &mut |_| {})?;
+        let r = drivecycle_pipeline::report::render(
+            &results,
+            !a.no_png,
+            &mut drivecycle_pipeline::Quiet,
+        )?;
         for f in &r.files {
             write_file(&a.dir.join(&f.path), |w| Ok(w.write_all(&f.bytes)?))?;
         }

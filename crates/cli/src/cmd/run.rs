@@ -209,11 +209,7 @@ fn write_report(
     p: &mut Spinners,
 ) -> anyhow::Result<(RunInfo, usize)> {
     let back = folder::read(out)?;
-    let mut parts = 0;
-    let rendered = drivecycle_pipeline::report::render(&back, png, &mut |name| {
-        parts += 1;
-        p.say(&format!("charts and report: part {parts}, {name}"))
-    })?;
+    let rendered = drivecycle_pipeline::report::render(&back, png, p)?;
     for f in &rendered.files {
         write_file(&out.join(&f.path), |w| Ok(w.write_all(&f.bytes)?))?;
     }

@@ -11,6 +11,7 @@ mod narrative;
 mod sections;
 
 use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use drivecycle_cycle::KMH_PER_MPS;
 use drivecycle_report::html::{Block, Cell, Column, Document, Section, Table};
@@ -21,6 +22,7 @@ use serde_json::Value;
 use crate::files;
 use crate::folder::OutFile;
 use crate::results::RunResults;
+use crate::Progress;
 
 /// What a render produced.
 #[derive(Debug, Clone)]
@@ -40,15 +42,14 @@ pub struct Composed {
 
 /// Draws the report of `r`: every chart as SVG (and PNG when `png`) and the page that
 /// inlines them. `progress` is told each part's name as it is drawn.
-pub fn render(
-    r: &RunResults,
-    png: bool,
-    progress: &mut dyn FnMut(&str),
-) -> anyhow::Result<Rendered> {
-    let composed = compose(r, progress);
-    progress("PNG copies");
+pub fn render(r: &RunResults, png: bool, progress: &mut dyn Progress) -> anyhow::Result<Rendered> {
+    let composed = compose(r, &mut |part| {
+        progress.say(&format!("charts and report: {part}"))
+    });
     let pngs = if png {
-        rasterise(&composed.charts)?
+        progress.say("charts and report: PNG copies");
+        let done = progress.counter(composed.charts.len() as u64);
+        rasterise(&composed.charts, &done)?
     } else {
         vec![None; composed.charts.len()]
     };
@@ -80,22 +81,29 @@ pub fn render(
 }
 
 /// Rasterising is most of the report's time; the charts are independent, so all cores share it.
+/// `done` counts the charts drawn, for a progress bar.
 #[cfg(feature = "png")]
-fn rasterise(charts: &[(String, Svg)]) -> anyhow::Result<Vec<Option<Vec<u8>>>> {
+fn rasterise(charts: &[(String, Svg)], done: &AtomicUsize) -> anyhow::Result<Vec<Option<Vec<u8>>>> {
     use anyhow::Context;
     use rayon::prelude::*;
     charts
         .par_iter()
         .map(|(stem, svg)| {
-            svg.to_png(1.5)
+            let png = svg
+                .to_png(1.5)
                 .map(Some)
-                .with_context(|| format!("rendering charts/{stem}.png"))
+                .with_context(|| format!("rendering charts/{stem}.png"));
+            done.fetch_add(1, Ordering::Relaxed);
+            png
         })
         .collect()
 }
 
 #[cfg(not(feature = "png"))]
-fn rasterise(_charts: &[(String, Svg)]) -> anyhow::Result<Vec<Option<Vec<u8>>>> {
+fn rasterise(
+    _charts: &[(String, Svg)],
+    _done: &AtomicUsize,
+) -> anyhow::Result<Vec<Option<Vec<u8>>>> {
     anyhow::bail!("this build draws no PNG charts (drivecycle-pipeline's `png` feature is off)")
 }
 
