@@ -11,7 +11,7 @@ mod narrative;
 mod sections;
 
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::AtomicUsize;
 
 use drivecycle_cycle::KMH_PER_MPS;
 use drivecycle_report::html::{Block, Cell, Column, Document, Section, Table};
@@ -93,7 +93,7 @@ fn rasterise(charts: &[(String, Svg)], done: &AtomicUsize) -> anyhow::Result<Vec
                 .to_png(1.5)
                 .map(Some)
                 .with_context(|| format!("rendering charts/{stem}.png"));
-            done.fetch_add(1, Ordering::Relaxed);
+            done.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             png
         })
         .collect()
