@@ -267,7 +267,8 @@ fn sweep_gives_one_row_per_value_and_cycle() {
         "--cycle",
         "udds",
     ]);
-    assert_eq!(text.lines().count(), 7, "{text}");
+    // Two tables, each a title, a header and the five values' rows.
+    assert_eq!(text.lines().count(), 2 * (1 + 1 + 5), "{text}");
     let e = fails(&[
         "sweep",
         "--param",
