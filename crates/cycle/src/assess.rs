@@ -167,6 +167,12 @@ pub fn assess(candidate: &CycleStats, population: &CycleStats, weights: &Weights
                 .difference_pct(&population.safd)
                 .unwrap_or(100.0);
             (0.0, d, d)
+        } else if p == Param::Vsp {
+            let d = candidate
+                .vsp
+                .difference_pct(&population.vsp)
+                .unwrap_or(100.0);
+            (0.0, d, d)
         } else {
             let (pv, cv) = (population.value(p), candidate.value(p));
             (pv, cv, deviation_pct(cv, pv))

@@ -1182,6 +1182,9 @@ pub struct MemberPartial {
     pub safd_bins: Vec<u32>,
     /// Seconds in each of those bins.
     pub safd_s: Vec<f64>,
+    /// Seconds in each VSP bin (`crate::stats::VSP_BINS` of them).
+    #[serde(default)]
+    pub vsp_s: Vec<f64>,
     /// Number of samples.
     pub samples: usize,
     /// Shortest sampling step, s.
@@ -1203,6 +1206,8 @@ pub fn member_partial(c: &Cycle, opts: &StatsOptions) -> Result<MemberPartial, C
     s.stops = cuts.stops.len() as f64;
     s.microtrips = cuts.spans.len() as f64;
     let (step_min_s, step_max_s) = crate::stats::step_range(c);
+    let mut vsp_s = vec![0.0; crate::stats::VSP_BINS];
+    crate::stats::vsp_seconds(&c.time_s, &c.speed_mps, &mut vsp_s);
     let (mut safd_bins, mut safd_s) = (Vec::new(), Vec::new());
     for (b, &x) in dense.iter().enumerate() {
         if x != 0.0 {
@@ -1214,6 +1219,7 @@ pub fn member_partial(c: &Cycle, opts: &StatsOptions) -> Result<MemberPartial, C
         sums: s,
         safd_bins,
         safd_s,
+        vsp_s,
         samples: c.len(),
         step_min_s,
         step_max_s,
@@ -1237,9 +1243,13 @@ pub fn reduce_partials(
     let grid = opts.safd.grid();
     let mut hist = vec![0.0; grid.len()];
     let mut total = Sums::ZERO;
+    let mut vsp = vec![0.0; crate::stats::VSP_BINS];
     let (mut lo, mut hi, mut samples) = (f64::INFINITY, 0.0f64, 0);
     for (k, p) in parts.iter().enumerate() {
         total.add(&p.sums);
+        for (acc, x) in vsp.iter_mut().zip(&p.vsp_s) {
+            *acc += x;
+        }
         for (&b, &x) in p.safd_bins.iter().zip(&p.safd_s) {
             let Some(h) = hist.get_mut(b as usize) else {
                 return Err(CycleError::Options {
@@ -1262,6 +1272,7 @@ pub fn reduce_partials(
         (lo, hi),
         &total,
         crate::stats::Safd::from_seconds(opts.safd, &hist, total.duration_s),
+        crate::stats::VspDistribution::from_seconds(&vsp, total.duration_s),
     )
 }
 

@@ -28,7 +28,7 @@ impl Scorer {
             pop,
             active: weights
                 .active()
-                .filter(|&p| p != Param::Safd)
+                .filter(|&p| !p.is_distribution())
                 .map(|p| (p, weights.get(p)))
                 .collect(),
             w_safd: weights.get(Param::Safd),

@@ -269,6 +269,93 @@ impl Safd {
     }
 }
 
+/// Vehicle-specific power of a light-duty vehicle on level road, kW/t (= W/kg): Jiménez-Palacios
+/// (1999), `VSP = v·(1.1·a + 9.81·grade + 0.132) + 0.000302·v³` with `v` in m/s, `a` in m/s²
+/// and grade 0 (the traces carry no road grade).
+#[inline]
+pub fn vsp_kw_per_t(v_mps: f64, a_mps2: f64) -> f64 {
+    v_mps * (1.1 * a_mps2 + 0.132) + 0.000302 * v_mps * v_mps * v_mps
+}
+
+/// Lower edge of the first VSP bin, kW/t; time below it is counted in the first bin.
+pub const VSP_LO_KW_PER_T: f64 = -20.0;
+/// Width of a VSP bin, kW/t.
+pub const VSP_BIN_KW_PER_T: f64 = 1.0;
+/// Number of VSP bins: 1 kW/t wide from −20 to +40 kW/t (time at or above +40 is counted in the
+/// last bin).
+pub const VSP_BINS: usize = 60;
+
+/// The VSP bin of a VSP value: the 1 kW/t bin it falls in, the ends catching what lies beyond.
+#[inline]
+fn vsp_bin(vsp: f64) -> usize {
+    let k = ((vsp - VSP_LO_KW_PER_T) / VSP_BIN_KW_PER_T).floor();
+    if k.is_nan() || k < 0.0 {
+        0
+    } else {
+        (k as usize).min(VSP_BINS - 1)
+    }
+}
+
+/// Adds to `seconds` (of [`VSP_BINS`] bins) each interval's duration at the bin of its VSP, from
+/// its mean speed and its acceleration.
+pub(crate) fn vsp_seconds(t: &[f64], v: &[f64], seconds: &mut [f64]) {
+    for (tw, vw) in t.windows(2).zip(v.windows(2)) {
+        let dt = tw[1] - tw[0];
+        if dt > 0.0 {
+            let p = vsp_kw_per_t(0.5 * (vw[0] + vw[1]), (vw[1] - vw[0]) / dt);
+            if let Some(s) = seconds.get_mut(vsp_bin(p)) {
+                *s += dt;
+            }
+        }
+    }
+}
+
+/// Vehicle-specific power distribution: the share of time in each 1 kW/t VSP bin.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VspDistribution {
+    /// Lower edge of each bin, kW/t (the first bin also holds everything below its edge, the
+    /// last everything above).
+    pub lo_kw_per_t: Vec<f64>,
+    /// Share of the duration in each bin, %.
+    pub time_pct: Vec<f64>,
+}
+
+impl Default for VspDistribution {
+    fn default() -> Self {
+        VspDistribution::from_seconds(&[0.0; VSP_BINS], 0.0)
+    }
+}
+
+impl VspDistribution {
+    pub(crate) fn from_seconds(seconds: &[f64], duration_s: f64) -> Self {
+        let scale = if duration_s > 0.0 {
+            100.0 / duration_s
+        } else {
+            0.0
+        };
+        VspDistribution {
+            lo_kw_per_t: (0..seconds.len())
+                .map(|k| VSP_LO_KW_PER_T + k as f64 * VSP_BIN_KW_PER_T)
+                .collect(),
+            time_pct: seconds.iter().map(|s| s * scale).collect(),
+        }
+    }
+
+    /// Difference from a reference distribution `p` as for the SAFD,
+    /// `Σ (cᵢ − pᵢ)² / Σ pᵢ² × 100`, %. `None` when the bins differ.
+    pub fn difference_pct(&self, p: &VspDistribution) -> Option<f64> {
+        if self.lo_kw_per_t != p.lo_kw_per_t || self.time_pct.len() != p.time_pct.len() {
+            return None;
+        }
+        let (mut num, mut den) = (0.0, 0.0);
+        for (c, p) in self.time_pct.iter().zip(&p.time_pct) {
+            num += (c - p) * (c - p);
+            den += p * p;
+        }
+        Some(if den > 0.0 { num / den * 100.0 } else { 0.0 })
+    }
+}
+
 /// What the statistics are computed with.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -346,6 +433,13 @@ pub struct CycleStats {
     pub pke_mps2: f64,
     /// Speed–acceleration frequency distribution.
     pub safd: Safd,
+    /// Kinetic intensity, characteristic acceleration over aerodynamic speed² (O'Keefe et al.
+    /// 2007), 1/km.
+    #[serde(default)]
+    pub kinetic_intensity_per_km: f64,
+    /// Vehicle-specific power distribution.
+    #[serde(default)]
+    pub vsp: VspDistribution,
 }
 
 /// Additive sums over a run of intervals. The statistics of any sequence of runs are functions of
@@ -378,6 +472,10 @@ pub struct Sums {
     pub rpa_forward_m2ps2: f64,
     /// Σ (vᵢ₊₁² − vᵢ²)⁺, m²/s².
     pub pke_m2ps2: f64,
+    /// ∫ v³ dt along the speed line, straight between samples (the numerator of kinetic
+    /// intensity's aerodynamic speed squared), m³/s².
+    #[serde(default)]
+    pub v3dt_m3ps2: f64,
     /// Number of stops.
     pub stops: f64,
     /// Number of micro-trips.
@@ -406,6 +504,7 @@ impl Sums {
         rpa_m2ps2: 0.0,
         rpa_forward_m2ps2: 0.0,
         pke_m2ps2: 0.0,
+        v3dt_m3ps2: 0.0,
         stops: 0.0,
         microtrips: 0.0,
         max_speed_mps: 0.0,
@@ -429,6 +528,7 @@ impl Sums {
         self.rpa_m2ps2 += o.rpa_m2ps2;
         self.rpa_forward_m2ps2 += o.rpa_forward_m2ps2;
         self.pke_m2ps2 += o.pke_m2ps2;
+        self.v3dt_m3ps2 += o.v3dt_m3ps2;
         self.stops += o.stops;
         self.microtrips += o.microtrips;
         self.max_speed_mps = self.max_speed_mps.max(o.max_speed_mps);
@@ -472,6 +572,8 @@ impl Sums {
             s.duration_s += dt;
             s.distance_m += 0.5 * (v0 + v1) * dt;
             s.a2dt += a * a * dt;
+            // ∫v³dt on the straight line from v0 to v1, exact: the same at any sampling of it.
+            s.v3dt_m3ps2 += 0.25 * dt * (v0 + v1) * (v0 * v0 + v1 * v1);
             s.max_accel_mps2 = s.max_accel_mps2.max(a);
             s.min_accel_mps2 = s.min_accel_mps2.min(a);
             if a > 0.0 {
@@ -525,11 +627,14 @@ impl Sums {
             Param::RpaForward => ratio(self.rpa_forward_m2ps2, self.distance_m),
             Param::Pke => ratio(self.pke_m2ps2, self.distance_m),
             Param::RmsAccel => ratio(self.a2dt, self.duration_s).sqrt(),
+            // O'Keefe et al. 2007: characteristic acceleration Σ(½Δv²)⁺/D over aerodynamic speed²
+            // ∫v³dt/D; the distances cancel. Per m, × 1000 for per km.
+            Param::KineticIntensity => ratio(self.pke_m2ps2, 2.0 * self.v3dt_m3ps2) * 1000.0,
             Param::StopsPerKm => ratio(self.stops, self.distance_m / 1000.0),
             Param::MaxSpeed => self.max_speed_mps,
             Param::MaxAccel => finite_or_zero(self.max_accel_mps2),
             Param::MaxDecel => finite_or_zero(self.min_accel_mps2),
-            Param::Safd => 0.0,
+            Param::Safd | Param::Vsp => 0.0,
         }
     }
 }
@@ -637,11 +742,15 @@ pub enum Param {
     MaxDecel,
     /// SAFD difference from the population, % (its population value is 0 by definition).
     Safd,
+    /// Kinetic intensity (O'Keefe et al. 2007), 1/km.
+    KineticIntensity,
+    /// VSP-distribution difference from the population, % (like `Safd`: population value 0).
+    Vsp,
 }
 
 impl Param {
     /// Every parameter, in table order.
-    pub const ALL: [Param; 18] = [
+    pub const ALL: [Param; 20] = [
         Param::AvgSpeed,
         Param::AvgRunningSpeed,
         Param::AvgAccel,
@@ -660,6 +769,8 @@ impl Param {
         Param::MaxAccel,
         Param::MaxDecel,
         Param::Safd,
+        Param::KineticIntensity,
+        Param::Vsp,
     ];
 
     /// The name used on the command line and in JSON.
@@ -683,6 +794,8 @@ impl Param {
             Param::MaxAccel => "max_accel",
             Param::MaxDecel => "max_decel",
             Param::Safd => "safd",
+            Param::KineticIntensity => "kinetic_intensity",
+            Param::Vsp => "vsp",
         }
     }
 
@@ -703,9 +816,16 @@ impl Param {
             | Param::DecelPct
             | Param::CruisePct
             | Param::CreepPct
-            | Param::Safd => "%",
-            Param::StopsPerKm => "1/km",
+            | Param::Safd
+            | Param::Vsp => "%",
+            Param::StopsPerKm | Param::KineticIntensity => "1/km",
         }
+    }
+
+    /// A distribution difference from the population (SAFD, VSP) rather than a value: its
+    /// population value is 0 and the candidate's is the difference itself, %.
+    pub fn is_distribution(self) -> bool {
+        matches!(self, Param::Safd | Param::Vsp)
     }
 
     /// Looks a parameter up by [`Param::name`].
@@ -845,12 +965,15 @@ pub fn stats(c: &Cycle, opts: &StatsOptions) -> Result<CycleStats, CycleError> {
     let cuts = cut(&c.time_s, &c.speed_mps, &opts.thresholds);
     s.stops = cuts.stops.len() as f64;
     s.microtrips = cuts.spans.len() as f64;
+    let mut vsp = vec![0.0; VSP_BINS];
+    vsp_seconds(&c.time_s, &c.speed_mps, &mut vsp);
     finish(
         c.name.clone(),
         c.len(),
         step_range(c),
         &s,
         Safd::from_seconds(opts.safd, &hist, s.duration_s),
+        VspDistribution::from_seconds(&vsp, s.duration_s),
     )
 }
 
@@ -878,9 +1001,11 @@ pub fn population_stats(
     let grid = opts.safd.grid();
     let mut hist = vec![0.0; grid.len()];
     let mut total = Sums::ZERO;
+    let mut vsp = vec![0.0; VSP_BINS];
     let (mut lo, mut hi, mut samples) = (f64::INFINITY, 0.0f64, 0);
     for c in population {
         c.validate()?;
+        vsp_seconds(&c.time_s, &c.speed_mps, &mut vsp);
         let mut s = Sums::over(c, 0, c.len() - 1, &opts.thresholds, &grid, |b, dt| {
             hist[b] += dt
         });
@@ -900,6 +1025,7 @@ pub fn population_stats(
         (lo, hi),
         &total,
         Safd::from_seconds(opts.safd, &hist, total.duration_s),
+        VspDistribution::from_seconds(&vsp, total.duration_s),
     )
 }
 
@@ -910,6 +1036,7 @@ pub(crate) fn finish(
     (step_min_s, step_max_s): (f64, f64),
     s: &Sums,
     safd: Safd,
+    vsp: VspDistribution,
 ) -> Result<CycleStats, CycleError> {
     if s.running_s() <= 0.0 || s.distance_m <= 0.0 {
         return Err(CycleError::Degenerate {
@@ -949,6 +1076,8 @@ pub(crate) fn finish(
         rpa_forward_mps2: s.value(Param::RpaForward),
         pke_mps2: s.value(Param::Pke),
         safd,
+        kinetic_intensity_per_km: s.value(Param::KineticIntensity),
+        vsp,
     })
 }
 
@@ -973,7 +1102,8 @@ impl CycleStats {
             Param::MaxSpeed => self.max_speed_mps,
             Param::MaxAccel => self.max_accel_mps2,
             Param::MaxDecel => self.max_decel_mps2,
-            Param::Safd => 0.0,
+            Param::KineticIntensity => self.kinetic_intensity_per_km,
+            Param::Safd | Param::Vsp => 0.0,
         }
     }
 }
@@ -1229,5 +1359,84 @@ mod tests {
         assert!((s.idle_pct - 21.2291).abs() < 1e-4, "{}", s.idle_pct);
         assert!((s.rpa_mps2 - 0.15690).abs() < 1e-5, "{}", s.rpa_mps2);
         assert!((s.rpa_forward_mps2 - 0.18667).abs() < 1e-5);
+    }
+
+    /// A constant-acceleration ramp, 1 s steps: v = 0, 1, 2, 3, 4 m/s (a = 1 m/s²).
+    #[test]
+    fn energy_terms_of_a_ramp_by_hand() {
+        let t: Vec<f64> = (0..5).map(f64::from).collect();
+        let v_kmh: Vec<f64> = (0..5).map(|k| f64::from(k) * KMH_PER_MPS).collect();
+        let s = stats(&cyc(&t, &v_kmh), &StatsOptions::default()).unwrap();
+        // Distance 8 m; PKE Σ(Δv²)⁺ = 16 m²/s², / 8 m = 2 m/s².
+        assert!(close(s.pke_mps2, 2.0, 1e-12), "{}", s.pke_mps2);
+        // v = t: ∫₀⁴ t³ dt = 64 m³/s². KI = characteristic acceleration (16/2)/8 = 1 m/s² over
+        // aerodynamic speed² 64/8 = 8 m²/s²: 1/8 1/m = 125 1/km.
+        assert!(
+            close(s.kinetic_intensity_per_km, 125.0, 1e-9),
+            "{}",
+            s.kinetic_intensity_per_km
+        );
+        // VSP = v̄·(1.1·1 + 0.132) + 0.000302·v̄³: 0.616, 1.849, 3.085, 4.325 kW/t, so bins
+        // [0, 1), [1, 2), [3, 4), [4, 5) hold 25 % each.
+        let pct = |lo: f64| {
+            let k = s.vsp.lo_kw_per_t.iter().position(|&x| x == lo).unwrap();
+            s.vsp.time_pct[k]
+        };
+        for lo in [0.0, 1.0, 3.0, 4.0] {
+            assert!(close(pct(lo), 25.0, 1e-12), "bin {lo}: {}", pct(lo));
+        }
+        assert!(close(pct(2.0), 0.0, 0.0));
+        assert_eq!(s.vsp.time_pct.len(), VSP_BINS);
+        assert!(close(s.vsp.time_pct.iter().sum::<f64>(), 100.0, 1e-9));
+    }
+
+    /// A trapezoid: 0 → 10 m/s in 10 s, 20 s at 10 m/s, 10 → 0 m/s in 10 s (1 s steps).
+    #[test]
+    fn energy_terms_of_a_trapezoid_by_hand() {
+        let mut v = Vec::new();
+        v.extend((0..=10).map(f64::from));
+        v.extend(std::iter::repeat_n(10.0, 20));
+        v.extend((0..=9).rev().map(f64::from));
+        let t: Vec<f64> = (0..v.len()).map(|k| k as f64).collect();
+        assert_eq!(t.len(), 41);
+        let v_kmh: Vec<f64> = v.iter().map(|x| x * KMH_PER_MPS).collect();
+        let s = stats(&cyc(&t, &v_kmh), &StatsOptions::default()).unwrap();
+        // Distance 50 + 200 + 50 = 300 m; PKE 100 m²/s² / 300 m.
+        assert!(close(s.distance_m, 300.0, 1e-9));
+        assert!(close(s.pke_mps2, 100.0 / 300.0, 1e-12));
+        // ∫v³dt: each ramp ∫₀¹⁰ t³ dt = 2500, the cruise 20 · 1000: 25000 m³/s².
+        // KI = (100/2/300) / (25000/300) = 50/25000 1/m = 2 1/km.
+        assert!(
+            close(s.kinetic_intensity_per_km, 2.0, 1e-9),
+            "{}",
+            s.kinetic_intensity_per_km
+        );
+        let pct = |lo: f64| {
+            let k = s.vsp.lo_kw_per_t.iter().position(|&x| x == lo).unwrap();
+            s.vsp.time_pct[k]
+        };
+        // Cruise: 10·0.132 + 0.000302·1000 = 1.622 kW/t, bin [1, 2): 20 s, plus the ramp
+        // interval at v̄ = 1.5 m/s, a = +1 (1.849 kW/t): 21 of 40 s, 52.5 %.
+        assert!(close(pct(1.0), 52.5, 1e-12), "{}", pct(1.0));
+        // Braking at −1 m/s² from v̄ = 9.5 m/s: 9.5·(−1.1 + 0.132) + 0.000302·9.5³ = −8.937
+        // kW/t, and from 8.5 m/s: −8.043 kW/t, both in bin [−9, −8): 2 s of 40 = 5 %.
+        assert!(close(pct(-9.0), 5.0, 1e-12), "{}", pct(-9.0));
+        // Accelerating at v̄ = 9.5 m/s: 9.5·1.232 + 0.259 = 11.963 kW/t, bin [11, 12).
+        assert!(close(pct(11.0), 2.5, 1e-12), "{}", pct(11.0));
+        assert!(close(s.vsp.time_pct.iter().sum::<f64>(), 100.0, 1e-9));
+        // A distribution against itself differs by 0; against the ramp's by Σ(c − p)²/Σp².
+        assert_eq!(s.vsp.difference_pct(&s.vsp), Some(0.0));
+    }
+
+    #[test]
+    fn vsp_bins_catch_the_ends() {
+        assert_eq!(vsp_bin(-100.0), 0);
+        assert_eq!(vsp_bin(-20.0), 0);
+        assert_eq!(vsp_bin(-19.5), 0);
+        assert_eq!(vsp_bin(-19.0), 1);
+        assert_eq!(vsp_bin(0.0), 20);
+        assert_eq!(vsp_bin(39.99), VSP_BINS - 1);
+        assert_eq!(vsp_bin(1e9), VSP_BINS - 1);
+        assert_eq!(vsp_bin(f64::NAN), 0);
     }
 }

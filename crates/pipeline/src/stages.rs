@@ -566,6 +566,8 @@ fn stat_label(p: StatParam) -> (&'static str, f64) {
         StatParam::MaxAccel => ("maximum acceleration (m/s²)", 1.0),
         StatParam::MaxDecel => ("maximum deceleration (m/s²)", 1.0),
         StatParam::Safd => ("SAFD difference (%)", 1.0),
+        StatParam::KineticIntensity => ("kinetic intensity (1/km)", 1.0),
+        StatParam::Vsp => ("VSP-distribution difference (%)", 1.0),
         _ => ("other", 1.0),
     }
 }

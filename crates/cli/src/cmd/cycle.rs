@@ -282,7 +282,7 @@ fn display(p: Param, v: f64) -> (String, f64) {
         "m/s" => (format!("{}_kmh", p.name()), v * KMH_PER_MPS),
         "m/s²" => (format!("{}_mps2", p.name()), v),
         "1/km" => (p.name().to_string(), v),
-        _ if p == Param::Safd => ("safd_diff_pct".to_string(), v),
+        _ if p.is_distribution() => (format!("{}_diff_pct", p.name()), v),
         _ => (p.name().to_string(), v),
     }
 }
@@ -346,7 +346,7 @@ fn print_stats_table(out: &mut impl Write, stats: &[CycleStats]) -> anyhow::Resu
         format!("{:.3}", s.distance_m / 1000.0)
     })?;
     for p in Param::ALL {
-        if p == Param::Safd {
+        if p.is_distribution() {
             continue;
         }
         let (label, _) = display(p, 0.0);
@@ -523,7 +523,7 @@ fn print_assessment_rows(
     for r in rows {
         let (label, pop) = display(r.param, r.population);
         let (_, cand) = display(r.param, r.candidate);
-        let pop = if r.param == Param::Safd {
+        let pop = if r.param.is_distribution() {
             "-".to_string()
         } else {
             format!("{pop:.3}")
@@ -756,7 +756,7 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
     writeln!(out)?;
     for (i, p) in Param::ALL.into_iter().enumerate() {
         let (label, pv) = display(p, pop.value(p));
-        let pv = if p == Param::Safd {
+        let pv = if p.is_distribution() {
             "-".into()
         } else {
             format!("{pv:.3}")
@@ -765,7 +765,7 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
         for (_, asm) in &results {
             let row = &asm.rows[i];
             let (_, cv) = display(p, row.candidate);
-            let cell = if p == Param::Safd {
+            let cell = if p.is_distribution() {
                 format!("{cv:.2}")
             } else {
                 format!("{cv:.3} ({:+.1}%)", row.deviation_pct)
