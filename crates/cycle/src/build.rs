@@ -27,6 +27,7 @@ use crate::assess::{assess, Assessment, Weights};
 use crate::markov::{MarkovInfo, MarkovOptions};
 use crate::microtrip::{join, split_population, Grouping, Groups, MicroTrip};
 use crate::score::{stream, Scorer, Top};
+use crate::term::{ExternalTerm, TermRow};
 use crate::stats::{population_stats, stats, CycleStats, SafdGrid, StatsOptions, Sums, Thresholds};
 use crate::{Cycle, CycleError};
 
@@ -69,6 +70,12 @@ pub struct BuildOptions {
     pub offered: Vec<Cycle>,
     /// When the chosen cycle is flagged as not representing the population.
     pub gates: Gates,
+    /// A term this crate cannot compute (the vehicle's energy per km), evaluated on the joined
+    /// candidates; `None`: none.
+    pub external: Option<ExternalTerm>,
+    /// Joined candidates re-ranked on their exact figures when a term the search cannot add up
+    /// is weighted (the external term, the VSP distribution); otherwise `top` are.
+    pub rerank: usize,
 }
 
 /// Limits past which [`build`] warns that the chosen cycle does not represent the population
@@ -159,6 +166,8 @@ impl Default for BuildOptions {
             markov: MarkovOptions::default(),
             offered: Vec::new(),
             gates: Gates::default(),
+            external: None,
+            rerank: 256,
         }
     }
 }
@@ -199,6 +208,10 @@ pub struct Ranked {
     /// Indices into [`BuildResult::microtrips`], in the order joined (empty for offered and
     /// Markov candidates).
     pub microtrips: Vec<usize>,
+    /// Its value of the external term (the vehicle's energy per km), when there is one; its
+    /// weighted deviation is part of `score`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub external: Option<f64>,
 }
 
 /// The outcome of [`build`].
@@ -239,6 +252,42 @@ pub struct BuildResult {
     pub notes: Vec<String>,
     /// Reasons to doubt that the chosen cycle represents the population.
     pub warnings: Vec<Warning>,
+    /// The external term (the vehicle's energy per km) of the chosen cycle against the
+    /// population's; its `weighted_pct` is part of the ranked scores, not of `assessment`.
+    pub external: Option<TermRow>,
+    /// The best search score after growing numbers of candidates (micro-trip search only).
+    pub convergence: Vec<Checkpoint>,
+}
+
+/// The best search score after the first `candidates` candidates.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// Candidates generated so far.
+    pub candidates: usize,
+    /// The lowest search score among them, % (`None`: none within the duration tolerance yet).
+    pub best_search_score: Option<f64>,
+}
+
+/// Checkpoints 1, 2, 5, 10, 20, 50, … below `n`, and `n`.
+pub fn checkpoints(n: usize) -> Vec<usize> {
+    let mut out = Vec::new();
+    let mut decade = 1usize;
+    'outer: loop {
+        for m in [1, 2, 5] {
+            match decade.checked_mul(m) {
+                Some(k) if k < n => out.push(k),
+                _ => break 'outer,
+            }
+        }
+        match decade.checked_mul(10) {
+            Some(d) => decade = d,
+            None => break,
+        }
+    }
+    if n > 0 {
+        out.push(n);
+    }
+    out
 }
 
 /// The micro-trip pool: usable micro-trips per group, their sums and sparse SAFD.
@@ -376,10 +425,52 @@ fn search(
     search_in(pool, scorer, bins, opts, 0..opts.candidates, done)
 }
 
+/// [`search`] in ranges ending at the [`checkpoints`], noting the best score at each: the
+/// same candidates and the same outcome, since candidate `i` has its own stream.
+fn search_logged(
+    pool: &Pool,
+    scorer: &Scorer,
+    bins: usize,
+    opts: &BuildOptions,
+    done: &AtomicUsize,
+) -> (Searched, Vec<Checkpoint>) {
+    let mut all = Searched {
+        top: Top::new(search_keep(opts)),
+        rejected: 0,
+    };
+    let mut log = Vec::new();
+    let mut from = 0;
+    for k in checkpoints(opts.candidates) {
+        let part = search_in(pool, scorer, bins, opts, from..k, done);
+        all = Searched {
+            top: all.top.merge(part.top),
+            rejected: all.rejected + part.rejected,
+        };
+        log.push(Checkpoint {
+            candidates: k,
+            best_search_score: all.top.items.first().map(|x| x.0),
+        });
+        from = k;
+    }
+    (all, log)
+}
+
+/// How many joined candidates are re-ranked: `rerank` when a term the search cannot add up is
+/// weighted, else `top`.
+fn rerank_n(opts: &BuildOptions) -> usize {
+    let late = opts.external.as_ref().is_some_and(|t| t.weight > 0.0)
+        || opts.weights.get(crate::Param::Vsp) > 0.0;
+    if late {
+        opts.top.max(opts.rerank).max(1)
+    } else {
+        opts.top.max(1)
+    }
+}
+
 /// How many of the best candidates a search keeps: room for candidates that repeat another's
 /// micro-trips in another order (dropped when the best are joined).
 fn search_keep(opts: &BuildOptions) -> usize {
-    opts.top.max(1) * 4
+    rerank_n(opts) * 4
 }
 
 /// [`search`] over the candidate indices in `range` only.
@@ -566,6 +657,7 @@ fn build_with(
     let mut generated = 0;
     let mut rejected = 0;
     let mut markov_info = None;
+    let mut convergence = Vec::new();
     if opts.candidates > 0 {
         match opts.method {
             Method::Microtrips => {
@@ -574,7 +666,12 @@ fn build_with(
                 )?;
                 let found = match given {
                     Some(f) => f,
-                    None => search(&pool, &scorer, opts.stats.safd.grid().len(), opts, done),
+                    None => {
+                        let bins = opts.stats.safd.grid().len();
+                        let (f, log) = search_logged(&pool, &scorer, bins, opts, done);
+                        convergence = log;
+                        f
+                    }
                 };
                 generated = opts.candidates;
                 rejected = found.rejected;
@@ -605,6 +702,7 @@ fn build_with(
                             duration_s: cyc.duration_s(),
                             distance_m: cyc.distance_m(),
                             microtrips: Vec::new(),
+                            external: None,
                         },
                         Some(cyc),
                     ));
@@ -624,6 +722,7 @@ fn build_with(
                 duration_s: c.duration_s(),
                 distance_m: c.distance_m(),
                 microtrips: Vec::new(),
+                external: None,
             },
             Some(c.clone()),
         ));
@@ -639,7 +738,12 @@ fn build_with(
             ),
         });
     }
-    let (out_ranked, (mut cycle, chosen, assessment)) = rerank(ranked, &pop_stats, opts)?;
+    let external = match &opts.external {
+        Some(t) => Some((t, t.population_value(population)?)),
+        None => None,
+    };
+    let (out_ranked, (mut cycle, chosen, assessment), chosen_term) =
+        rerank(ranked, &pop_stats, external, opts)?;
     cycle.name = format!("built from {}", pop_stats.name);
     let mut warnings = Vec::new();
     if opts.duration_s.is_none() && usable_s < DEFAULT_TARGET_RANGE_S.0 {
@@ -684,6 +788,8 @@ fn build_with(
         markov: markov_info,
         notes,
         warnings,
+        external: chosen_term,
+        convergence,
     })
 }
 
@@ -728,7 +834,7 @@ fn joined_candidates(
     let mut seen = std::collections::HashSet::new();
     let mut ranked = Vec::new();
     for &(search_score, index) in &found.top.items {
-        if seen.len() == opts.top.max(1) {
+        if seen.len() == rerank_n(opts) {
             break;
         }
         let mut rng = stream(&base, index);
@@ -759,6 +865,7 @@ fn joined_candidates(
                 duration_s: cyc.duration_s(),
                 distance_m: cyc.distance_m(),
                 microtrips: order.iter().map(|&t| t as usize).collect(),
+                external: None,
             },
             Some(cyc),
         ));
@@ -769,34 +876,45 @@ fn joined_candidates(
 /// The chosen cycle with its statistics and assessment.
 type Chosen = (Cycle, CycleStats, Assessment);
 
-/// Assesses every ranked cycle on the cycle itself and re-ranks on those exact figures; the
-/// first is the chosen one.
+/// Assesses every ranked cycle on the cycle itself (and the external term with the
+/// population's value, if any) and re-ranks on those exact figures; the first is the chosen one.
 fn rerank(
     ranked: Vec<(Ranked, Option<Cycle>)>,
     pop_stats: &CycleStats,
+    external: Option<(&ExternalTerm, f64)>,
     opts: &BuildOptions,
-) -> Result<(Vec<Ranked>, Chosen), CycleError> {
+) -> Result<(Vec<Ranked>, Chosen, Option<TermRow>), CycleError> {
     let mut scored = Vec::with_capacity(ranked.len());
+    let evaluated = ranked.len();
     for (mut r, c) in ranked {
         let Some(c) = c else { continue };
         let s = stats(&c, &opts.stats)?;
         let a = assess(&s, pop_stats, &opts.weights);
         r.score = a.score;
-        if r.search_score.is_nan() {
-            r.search_score = a.score;
+        let mut row = None;
+        if let Some((t, pop)) = external {
+            let x = t.row(pop, t.value(&c)?, evaluated);
+            r.score += x.weighted_pct;
+            r.external = Some(x.candidate);
+            row = Some(x);
         }
-        scored.push((r, c, s, a));
+        if r.search_score.is_nan() {
+            r.search_score = r.score;
+        }
+        scored.push((r, c, (s, a, row)));
     }
     // Ties keep the order above: generated by index, then offered.
     scored.sort_by(|a, b| a.0.score.total_cmp(&b.0.score));
     scored.truncate(opts.top.max(1));
     let mut out_ranked = Vec::with_capacity(scored.len());
     let mut best = None;
-    for (k, (mut r, c, s, a)) in scored.into_iter().enumerate() {
+    let mut best_row = None;
+    for (k, (mut r, c, (s, a, row))) in scored.into_iter().enumerate() {
         r.rank = k + 1;
         out_ranked.push(r);
         if k == 0 {
             best = Some((c, s, a));
+            best_row = row;
         }
     }
     let Some(best) = best else {
@@ -805,7 +923,7 @@ fn rerank(
             message: "no candidate could be assessed".into(),
         });
     };
-    Ok((out_ranked, best))
+    Ok((out_ranked, best, best_row))
 }
 
 /// The quality gates on the chosen cycle: speed groups it leaves out, and a deviation above the

@@ -14,13 +14,15 @@ pub mod resample;
 mod score;
 pub mod screen;
 pub mod stats;
+pub mod term;
 mod trace;
+pub mod validate;
 
 pub use assess::{assess, deviation_pct, Assessment, ParamRow, Weights};
 pub use build::{
-    build, build_counted, build_searched, compare, default_target_s, member_partial,
+    build, build_counted, build_searched, checkpoints, compare, default_target_s, member_partial,
     reduce_partials, search_range, BuildOptions, BuildResult, Gates, MemberPartial, Method, Ranked,
-    SearchPart, Source, Warning, WarningKind, DEFAULT_TARGET_RANGE_S,
+    SearchPart, Source, Checkpoint, Warning, WarningKind, DEFAULT_TARGET_RANGE_S,
 };
 pub use bundled::{bundled, Bundled, BUNDLED};
 pub use error::CycleError;
@@ -32,4 +34,5 @@ pub use resample::resample;
 pub use stats::{
     population_stats, stats, CycleStats, Param, Safd, SafdBins, StatsOptions, Sums, Thresholds,
 };
+pub use term::{ExternalTerm, PerKm, TermRow};
 pub use trace::{Cycle, KMH_PER_MPS};

@@ -21,6 +21,7 @@
 #![forbid(unsafe_code)]
 
 pub mod checks;
+pub mod energy;
 pub mod files;
 pub mod folder;
 pub mod mcap;

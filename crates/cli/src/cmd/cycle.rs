@@ -227,6 +227,25 @@ pub struct BuildArgs {
     /// A whole cycle to assess and rank beside the candidates (repeatable).
     #[arg(long, value_name = "CYCLE")]
     offer: Vec<String>,
+    /// A vehicle file: its net battery Wh/km (forward model) on the re-ranked candidates
+    /// against the population's (the vehicle over every trace, distance-weighted).
+    #[arg(long, value_name = "FILE")]
+    vehicle: Option<PathBuf>,
+    /// Weight of the vehicle's Wh/km deviation in the score (0: reported only).
+    #[arg(long, value_name = "W", default_value_t = 1.0, requires = "vehicle")]
+    energy_weight: f64,
+    /// Joined candidates re-ranked on exact figures when the vehicle's energy or the VSP
+    /// distribution is weighted (else --top).
+    #[arg(long, value_name = "N", default_value_t = BuildOptions::default().rerank)]
+    rerank: usize,
+    /// Also build on the rest after holding out this share of the traces (seeded by --seed)
+    /// and assess that cycle on the held-out ones, %.
+    #[arg(long, value_name = "PCT")]
+    holdout_pct: Option<f64>,
+    /// Search with this many seeds (--seed, --seed + 1, …) and report the spread of the score;
+    /// the cycle written stays --seed's.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    seeds: usize,
     #[command(flatten)]
     thresholds: ThresholdArgs,
     #[command(flatten)]
@@ -539,9 +558,26 @@ fn print_assessment_rows(
 
 fn run_build(a: BuildArgs) -> anyhow::Result<()> {
     crate::output::guard(
-        a.traces.iter().chain(&a.offer).map(std::path::Path::new),
+        a.traces
+            .iter()
+            .chain(&a.offer)
+            .map(std::path::Path::new)
+            .chain(a.vehicle.as_deref()),
         [a.output.as_path()],
     )?;
+    let external = match &a.vehicle {
+        Some(p) => {
+            let v = drivecycle_sim::Vehicle::from_path(p)?;
+            if !(a.energy_weight.is_finite() && a.energy_weight >= 0.0) {
+                anyhow::bail!(
+                    "--energy-weight is {}; expected a finite value ≥ 0",
+                    a.energy_weight
+                );
+            }
+            Some(drivecycle_pipeline::energy::energy_term(&v, a.energy_weight))
+        }
+        None => None,
+    };
     let stats = a.thresholds.options()?;
     let inputs = report_inputs(&a.traces);
     let (population, set_aside) = screen_population(load_all(&a.traces)?, a.keep_non_driving)?;
@@ -569,8 +605,19 @@ fn run_build(a: BuildArgs) -> anyhow::Result<()> {
             min_group_share_pct: a.min_group_share_pct,
             max_deviation_pct: a.max_deviation_pct,
         },
+        external,
+        rerank: a.rerank,
     };
     let r = drivecycle_cycle::build(&population, &opts)?;
+    let validation = drivecycle_cycle::validate::validate(
+        &population,
+        &opts,
+        &r,
+        &drivecycle_cycle::validate::ValidationOptions {
+            holdout_pct: a.holdout_pct,
+            seeds: a.seeds,
+        },
+    )?;
     print_warnings(&r.warnings);
     if crate::output::wants_mcap(&a.output) {
         crate::output::write_cycle_mcap(&a.output, &r.cycle)?;
@@ -582,11 +629,13 @@ fn run_build(a: BuildArgs) -> anyhow::Result<()> {
         struct BuildJson<'a> {
             #[serde(flatten)]
             result: &'a BuildResult,
+            validation: &'a drivecycle_cycle::validate::Validation,
             inputs: Vec<InputSummary>,
             set_aside: Vec<drivecycle_cycle::screen::Screen>,
         }
         return crate::output::print_json(&BuildJson {
             result: &r,
+            validation: &validation,
             inputs,
             set_aside,
         });
@@ -596,10 +645,79 @@ fn run_build(a: BuildArgs) -> anyhow::Result<()> {
         if crate::term::level() == crate::term::Level::Quiet {
             return Ok(());
         }
-        print_build(&mut std::io::stderr().lock(), &r, &population, &a.output)
+        print_build(&mut std::io::stderr().lock(), &r, &population, &a.output)?;
+        print_validation(&mut std::io::stderr().lock(), &r, &validation)
     } else {
-        print_build(&mut std::io::stdout().lock(), &r, &population, &a.output)
+        print_build(&mut std::io::stdout().lock(), &r, &population, &a.output)?;
+        print_validation(&mut std::io::stdout().lock(), &r, &validation)
     }
+}
+
+/// The external term, the convergence and the validation, a line each.
+fn print_validation(
+    out: &mut impl Write,
+    r: &BuildResult,
+    v: &drivecycle_cycle::validate::Validation,
+) -> anyhow::Result<()> {
+    if let Some(e) = &r.external {
+        writeln!(
+            out,
+            "{}: chosen {:.2} {} vs population {:.2} ({:+.2} %, weight {}, {} candidates evaluated)",
+            e.name,
+            e.candidate,
+            e.unit,
+            e.population,
+            e.deviation_pct,
+            e.weight,
+            e.candidates_evaluated
+        )?;
+    }
+    if !r.convergence.is_empty() {
+        let cells: Vec<String> = r
+            .convergence
+            .iter()
+            .map(|c| {
+                c.best_search_score
+                    .map_or_else(|| format!("{}: -", c.candidates), |s| format!("{}: {s:.2}", c.candidates))
+            })
+            .collect();
+        writeln!(out, "convergence (candidates: best search score %): {}", cells.join(", "))?;
+    }
+    if let Some(h) = &v.holdout {
+        writeln!(
+            out,
+            "hold-out {:.0} % ({} of {} traces held out, split seed {}): score {:.2} % on the {} built on, {:.2} % on the held-out",
+            h.holdout_pct,
+            h.held_out_traces.len(),
+            h.held_out_traces.len() + h.build_traces.len(),
+            h.split_seed,
+            h.build_score,
+            h.build_traces.len(),
+            h.holdout_score
+        )?;
+        if let (Some(b), Some(o)) = (&h.build_external, &h.holdout_external) {
+            writeln!(
+                out,
+                "hold-out {}: {:+.2} % against the built-on traces, {:+.2} % against the held-out",
+                b.name, b.deviation_pct, o.deviation_pct
+            )?;
+        }
+    }
+    if let Some(s) = &v.seeds {
+        writeln!(
+            out,
+            "{} seeds: score median {:.2} %, min {:.2}, max {:.2}, IQR {:.2} (q1 {:.2}, q3 {:.2}); the cycle is seed {}'s",
+            s.seeds.len(),
+            s.median,
+            s.min,
+            s.max,
+            s.iqr,
+            s.q1,
+            s.q3,
+            s.chosen_seed
+        )?;
+    }
+    Ok(())
 }
 
 fn trip_label(r: &BuildResult, k: usize) -> String {
