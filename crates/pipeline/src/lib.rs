@@ -63,6 +63,12 @@ pub struct RunOptions {
     /// More cycles to set beside the built one, HWFET and WLTC class 2 (a bundled cycle's name
     /// or a time–speed CSV): in the per-gear analysis, the sweeps and the per-cycle figures.
     pub compare_cycles: Vec<String>,
+    /// Weight of the vehicle's Wh/km deviation in the candidates' score; 0 reports it only.
+    pub energy_weight: f64,
+    /// Share of the traces held out for validation, %; `None`: no hold-out.
+    pub holdout_pct: Option<f64>,
+    /// Seeds to search with for the score's spread (below 2: none).
+    pub seeds: usize,
 }
 
 impl Default for RunOptions {
@@ -75,6 +81,9 @@ impl Default for RunOptions {
             step_s: 1.0,
             privacy: None,
             compare_cycles: Vec::new(),
+            energy_weight: 0.0,
+            holdout_pct: None,
+            seeds: 1,
         }
     }
 }
@@ -129,6 +138,17 @@ impl Job {
                 anyhow::bail!("duration_s must be a positive number of seconds, not {d}");
             }
         }
+        if !(options.energy_weight.is_finite() && options.energy_weight >= 0.0) {
+            anyhow::bail!(
+                "energy_weight must be a finite number ≥ 0, not {}",
+                options.energy_weight
+            );
+        }
+        if let Some(p) = options.holdout_pct {
+            if !(p.is_finite() && p > 0.0 && p < 100.0) {
+                anyhow::bail!("holdout_pct must be between 0 and 100 %, not {p}");
+            }
+        }
         let vehicle_file = match vehicle {
             Some(p) => Vehicle::from_path(p)?,
             None => Vehicle::default_study(),
@@ -171,9 +191,23 @@ impl Job {
         })
     }
 
-    /// The candidate search's settings.
+    /// The candidate search's settings, with the vehicle's energy per km as a term.
     pub fn build_options(&self) -> BuildOptions {
-        self.options.build_options()
+        BuildOptions {
+            external: Some(energy::energy_term(
+                &self.vehicle,
+                self.options.energy_weight,
+            )),
+            ..self.options.build_options()
+        }
+    }
+
+    /// What to validate the built cycle by.
+    pub fn validation(&self) -> drivecycle_cycle::validate::ValidationOptions {
+        drivecycle_cycle::validate::ValidationOptions {
+            holdout_pct: self.options.holdout_pct,
+            seeds: self.options.seeds,
+        }
     }
 }
 
@@ -306,7 +340,20 @@ pub fn run_with(
         job.options.candidates
     ));
     let counter = p.counter(job.options.candidates as u64);
-    let built = engine.build(&population, &job.build_options(), &counter)?;
+    let mut built = engine.build(&population, &job.build_options(), &counter)?;
+    let v = job.validation();
+    if v.holdout_pct.is_some() || v.seeds >= 2 {
+        p.say("validating: hold-out and seeds");
+        built.summary.validation = Some(
+            drivecycle_cycle::validate::validate(
+                &population.members,
+                &job.build_options(),
+                &built.result,
+                &v,
+            )
+            .context("validating the cycle")?,
+        );
+    }
     for w in &built.result.warnings {
         p.note(&format!("warning: {}", w.message));
     }

@@ -135,6 +135,17 @@ pub struct BuildSummary {
     /// Traces left out of the population as not road driving, each with the reason.
     #[serde(default)]
     pub set_aside: Vec<String>,
+    /// The vehicle's net battery Wh/km on the chosen cycle against the population's (the
+    /// vehicle over every trace, distance-weighted); its weighted deviation is part of the
+    /// candidates' rank scores, not of `score`.
+    #[serde(default)]
+    pub energy: Option<drivecycle_cycle::TermRow>,
+    /// The best search score after growing numbers of candidates.
+    #[serde(default)]
+    pub convergence: Vec<drivecycle_cycle::Checkpoint>,
+    /// Hold-out and multi-seed validation, when asked for.
+    #[serde(default)]
+    pub validation: Option<drivecycle_cycle::validate::Validation>,
 }
 
 /// The traces the cycle was built from.

@@ -516,6 +516,9 @@ fn build_summary(p: &Population, built: &BuildResult) -> BuildSummary {
             .collect(),
         warnings: built.warnings.iter().map(|w| w.message.clone()).collect(),
         set_aside: p.set_aside.clone(),
+        energy: built.external.clone(),
+        convergence: built.convergence.clone(),
+        validation: None,
     }
 }
 

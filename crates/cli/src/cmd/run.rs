@@ -67,6 +67,16 @@ pub struct RunArgs {
     /// name or a time–speed CSV); repeatable.
     #[arg(long = "compare-cycle", value_name = "NAME_OR_CSV")]
     compare_cycles: Vec<String>,
+    /// Weight of the vehicle's Wh/km deviation in the candidates' score (0: reported only).
+    #[arg(long, default_value_t = 0.0, value_name = "W")]
+    energy_weight: f64,
+    /// Also build on the rest after holding out this share of the traces and assess that
+    /// cycle on the held-out ones, %.
+    #[arg(long, value_name = "PCT")]
+    holdout_pct: Option<f64>,
+    /// Search with this many seeds and report the score's spread (the cycle stays --seed's).
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    seeds: usize,
 }
 
 impl RunArgs {
@@ -94,6 +104,9 @@ impl RunArgs {
             step_s: self.step,
             privacy: self.privacy.options()?,
             compare_cycles: self.compare_cycles.clone(),
+            energy_weight: self.energy_weight,
+            holdout_pct: self.holdout_pct,
+            seeds: self.seeds,
         })
     }
 }

@@ -9,6 +9,7 @@ mod cycles;
 mod motor;
 mod narrative;
 mod sections;
+mod validation;
 
 use std::path::Path;
 
@@ -135,6 +136,7 @@ pub fn compose(r: &RunResults, progress: &mut dyn FnMut(&str)) -> Composed {
         .push(sections::population(&r.build, &traces, &mut charts));
     progress("cycle");
     doc.sections.push(sections::cycle(r, &mut charts));
+    doc.sections.push(validation::section(&r.build, &mut charts));
     progress("analysis");
     doc.sections
         .push(sections::analysis(&r.analysis, &r.gear_series, &mut charts));
