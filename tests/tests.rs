@@ -18,3 +18,4 @@ mod trace;
 mod ulog;
 mod ulog_mcap;
 mod ulog_table;
+mod validation;
