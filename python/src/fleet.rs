@@ -235,6 +235,7 @@ pub fn merge_search<'py>(
         ranges: Vec::new(),
         rejected: 0,
         best: Vec::new(),
+        convergence: Vec::new(),
     };
     for p in &parts {
         merged = merged.merge(part_of(p)?, &opts);

@@ -425,13 +425,16 @@ fn search(
     search_in(pool, scorer, bins, opts, 0..opts.candidates, done)
 }
 
-/// [`search`] in ranges ending at the [`checkpoints`], noting the best score at each: the
-/// same candidates and the same outcome, since candidate `i` has its own stream.
+/// [`search_in`] over `range` in pieces cut at the [`checkpoints`], noting at each checkpoint
+/// `k` the best score among the range's indices below `k`: the same candidates and outcome,
+/// since candidate `i` has its own stream, and the logs of disjoint ranges merge by minimum
+/// ([`merge_logs`]) into the log of the whole.
 fn search_logged(
     pool: &Pool,
     scorer: &Scorer,
     bins: usize,
     opts: &BuildOptions,
+    range: std::ops::Range<usize>,
     done: &AtomicUsize,
 ) -> (Searched, Vec<Checkpoint>) {
     let mut all = Searched {
@@ -439,20 +442,43 @@ fn search_logged(
         rejected: 0,
     };
     let mut log = Vec::new();
-    let mut from = 0;
+    let mut from = range.start;
     for k in checkpoints(opts.candidates) {
-        let part = search_in(pool, scorer, bins, opts, from..k, done);
-        all = Searched {
-            top: all.top.merge(part.top),
-            rejected: all.rejected + part.rejected,
-        };
+        let to = k.min(range.end);
+        if to > from {
+            let part = search_in(pool, scorer, bins, opts, from..to, done);
+            all = Searched {
+                top: all.top.merge(part.top),
+                rejected: all.rejected + part.rejected,
+            };
+            from = to;
+        }
         log.push(Checkpoint {
             candidates: k,
             best_search_score: all.top.items.first().map(|x| x.0),
         });
-        from = k;
     }
     (all, log)
+}
+
+/// The convergence log of two disjoint ranges' searches: the lower best at each checkpoint.
+fn merge_logs(a: Vec<Checkpoint>, b: Vec<Checkpoint>) -> Vec<Checkpoint> {
+    if a.is_empty() {
+        return b;
+    }
+    if b.is_empty() || a.len() != b.len() {
+        return a;
+    }
+    a.into_iter()
+        .zip(b)
+        .map(|(x, y)| Checkpoint {
+            candidates: x.candidates,
+            best_search_score: match (x.best_search_score, y.best_search_score) {
+                (Some(p), Some(q)) => Some(p.min(q)),
+                (p, q) => p.or(q),
+            },
+        })
+        .collect()
 }
 
 /// How many joined candidates are re-ranked: `rerank` when a term the search cannot add up is
@@ -636,7 +662,7 @@ pub fn build_counted(
 fn build_with(
     population: &[Cycle],
     opts: &BuildOptions,
-    given: Option<Searched>,
+    given: Option<(Searched, Vec<Checkpoint>)>,
     done: &AtomicUsize,
 ) -> Result<BuildResult, CycleError> {
     let Setup {
@@ -665,10 +691,14 @@ fn build_with(
                     &trips, &groups, population, opts, target, lo, hi, &mut notes,
                 )?;
                 let found = match given {
-                    Some(f) => f,
+                    Some((f, log)) => {
+                        convergence = log;
+                        f
+                    }
                     None => {
                         let bins = opts.stats.safd.grid().len();
-                        let (f, log) = search_logged(&pool, &scorer, bins, opts, done);
+                        let (f, log) =
+                            search_logged(&pool, &scorer, bins, opts, 0..opts.candidates, done);
                         convergence = log;
                         f
                     }
@@ -1174,8 +1204,12 @@ pub struct SearchPart {
     /// Of those candidates, the ones that missed the target duration's tolerance.
     pub rejected: usize,
     /// The best (search score, candidate index) pairs, lowest score first, ties by lowest
-    /// index; as many as `build` keeps (4 × `top`).
+    /// index; as many as `build` keeps (4 × `top`, or 4 × `rerank` with a late term).
     pub best: Vec<(f64, u64)>,
+    /// At each of [`checkpoints`]`(candidates)`, the best search score among these ranges'
+    /// indices below it.
+    #[serde(default)]
+    pub convergence: Vec<Checkpoint>,
 }
 
 impl SearchPart {
@@ -1194,6 +1228,7 @@ impl SearchPart {
             ranges,
             rejected: self.rejected + other.rejected,
             best: top.items,
+            convergence: merge_logs(self.convergence, other.convergence),
         }
     }
 
@@ -1240,7 +1275,7 @@ pub fn search_range(
         &st.trips, &st.groups, population, opts, st.target, st.lo, st.hi, &mut notes,
     )?;
     let scorer = Scorer::new(&st.pop_stats, &opts.weights);
-    let found = search_in(
+    let (found, convergence) = search_logged(
         &pool,
         &scorer,
         opts.stats.safd.grid().len(),
@@ -1252,6 +1287,7 @@ pub fn search_range(
         ranges: vec![(start, end)],
         rejected: found.rejected,
         best: found.top.items,
+        convergence,
     })
 }
 
@@ -1286,7 +1322,12 @@ pub fn build_searched(
         top,
         rejected: part.rejected,
     };
-    build_with(population, opts, Some(given), &AtomicUsize::new(0))
+    build_with(
+        population,
+        opts,
+        Some((given, part.convergence.clone())),
+        &AtomicUsize::new(0),
+    )
 }
 
 /// What one member of a population adds to the population's statistics: its sums (with its

@@ -240,6 +240,38 @@ mod tests {
         assert_eq!((s.median, s.q1, s.q3), (30.0, 20.0, 40.0));
     }
 
+    /// A search split into ranges and merged logs the same convergence as the whole search:
+    /// the property that keeps a distributed run's build.json byte for byte a local one's.
+    #[test]
+    fn split_search_logs_the_same_convergence() {
+        let pop: Vec<Cycle> = ["kathmandu", "udds", "wltc1", "nedc"]
+            .iter()
+            .map(|n| Cycle::load(n).unwrap())
+            .collect();
+        let opts = BuildOptions {
+            candidates: 1500,
+            duration_s: Some(1200.0),
+            ..BuildOptions::default()
+        };
+        let whole = build(&pop, &opts).unwrap();
+        assert_eq!(whole.convergence.len(), crate::checkpoints(1500).len());
+        let a = crate::search_range(&pop, &opts, 0, 130).unwrap();
+        let b = crate::search_range(&pop, &opts, 130, 1500).unwrap();
+        let part = b.merge(a, &opts);
+        let split = crate::build_searched(&pop, &opts, &part).unwrap();
+        assert_eq!(split.convergence, whole.convergence);
+        assert_eq!(split.ranked, whole.ranked);
+    }
+
+    #[test]
+    fn checkpoints_are_1_2_5_per_decade() {
+        assert_eq!(crate::checkpoints(1), [1]);
+        assert_eq!(crate::checkpoints(0), Vec::<usize>::new());
+        assert_eq!(crate::checkpoints(20), [1, 2, 5, 10, 20]);
+        assert_eq!(crate::checkpoints(21), [1, 2, 5, 10, 20, 21]);
+        assert_eq!(crate::checkpoints(1500), [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 1500]);
+    }
+
     #[test]
     fn split_is_seeded_disjoint_and_whole() {
         let (a, b) = split(10, 30.0, 5).unwrap();
