@@ -68,7 +68,11 @@ fn build_energy_term_matches_the_simulator_on_the_population_and_the_cycle() {
     assert!((f(&e["population"]) - wh / km).abs() < 1e-6, "{e}");
     // The chosen cycle's value is `sim` on the cycle written (CSV rounding aside).
     let (cw, ck) = sim_wh_km(&out, &veh);
-    assert!((f(&e["candidate"]) - cw / ck).abs() < 0.05, "{e} vs {}", cw / ck);
+    assert!(
+        (f(&e["candidate"]) - cw / ck).abs() < 0.05,
+        "{e} vs {}",
+        cw / ck
+    );
     assert_eq!(e["candidates_evaluated"].as_u64(), Some(64));
     // Its weighted deviation is in the rank score on top of the statistics' score.
     let rank = f(&v["ranked"][0]["score"]);
@@ -106,10 +110,21 @@ fn convergence_ends_at_the_best_search_score_and_never_rises() {
     let out = d.path().join("c.csv").display().to_string();
     let mut args = vec!["build"];
     args.extend(POP);
-    args.extend(["--duration", "1200", "--candidates", "3000", "-o", &out, "--json"]);
+    args.extend([
+        "--duration",
+        "1200",
+        "--candidates",
+        "3000",
+        "-o",
+        &out,
+        "--json",
+    ]);
     let v = json(&args);
     let c = v["convergence"].as_array().unwrap();
-    let n: Vec<u64> = c.iter().map(|x| x["candidates"].as_u64().unwrap()).collect();
+    let n: Vec<u64> = c
+        .iter()
+        .map(|x| x["candidates"].as_u64().unwrap())
+        .collect();
     assert_eq!(n, [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 3000]);
     let best: Vec<f64> = c
         .iter()

@@ -27,8 +27,8 @@ use crate::assess::{assess, Assessment, Weights};
 use crate::markov::{MarkovInfo, MarkovOptions};
 use crate::microtrip::{join, split_population, Grouping, Groups, MicroTrip};
 use crate::score::{stream, Scorer, Top};
-use crate::term::{ExternalTerm, TermRow};
 use crate::stats::{population_stats, stats, CycleStats, SafdGrid, StatsOptions, Sums, Thresholds};
+use crate::term::{ExternalTerm, TermRow};
 use crate::{Cycle, CycleError};
 
 /// How candidates are made.

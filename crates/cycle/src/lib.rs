@@ -21,8 +21,8 @@ pub mod validate;
 pub use assess::{assess, deviation_pct, Assessment, ParamRow, Weights};
 pub use build::{
     build, build_counted, build_searched, checkpoints, compare, default_target_s, member_partial,
-    reduce_partials, search_range, BuildOptions, BuildResult, Gates, MemberPartial, Method, Ranked,
-    SearchPart, Source, Checkpoint, Warning, WarningKind, DEFAULT_TARGET_RANGE_S,
+    reduce_partials, search_range, BuildOptions, BuildResult, Checkpoint, Gates, MemberPartial,
+    Method, Ranked, SearchPart, Source, Warning, WarningKind, DEFAULT_TARGET_RANGE_S,
 };
 pub use bundled::{bundled, Bundled, BUNDLED};
 pub use error::CycleError;

@@ -173,7 +173,10 @@ mod tests {
             weight: 1.0,
             eval: Arc::new(Square),
         };
-        let e = term.value(&flat("parked", 0.0, 10)).unwrap_err().to_string();
+        let e = term
+            .value(&flat("parked", 0.0, 10))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("parked") && e.contains("no distance"), "{e}");
     }
 }

@@ -152,11 +152,7 @@ pub fn split(n: usize, pct: f64, seed: u64) -> Result<(Vec<usize>, Vec<usize>), 
 }
 
 /// Builds on the traces kept by [`split`] and assesses the cycle on the held-out ones.
-pub fn holdout(
-    population: &[Cycle],
-    opts: &BuildOptions,
-    pct: f64,
-) -> Result<Holdout, CycleError> {
+pub fn holdout(population: &[Cycle], opts: &BuildOptions, pct: f64) -> Result<Holdout, CycleError> {
     let (keep, held) = split(population.len(), pct, opts.seed)?;
     let pick = |ix: &[usize]| -> Vec<Cycle> {
         ix.iter()
@@ -269,7 +265,10 @@ mod tests {
         assert_eq!(crate::checkpoints(0), Vec::<usize>::new());
         assert_eq!(crate::checkpoints(20), [1, 2, 5, 10, 20]);
         assert_eq!(crate::checkpoints(21), [1, 2, 5, 10, 20, 21]);
-        assert_eq!(crate::checkpoints(1500), [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 1500]);
+        assert_eq!(
+            crate::checkpoints(1500),
+            [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 1500]
+        );
     }
 
     #[test]
@@ -280,7 +279,11 @@ mod tests {
         all.sort_unstable();
         assert_eq!(all, (0..10).collect::<Vec<_>>());
         assert_eq!(split(10, 30.0, 5).unwrap(), (a.clone(), b.clone()));
-        assert_ne!(split(10, 30.0, 6).unwrap().1, b, "another seed, another split");
+        assert_ne!(
+            split(10, 30.0, 6).unwrap().1,
+            b,
+            "another seed, another split"
+        );
         // Rounded, at least one each side.
         assert_eq!(split(2, 1.0, 1).unwrap().1.len(), 1);
         assert_eq!(split(3, 99.0, 1).unwrap().0.len(), 1);

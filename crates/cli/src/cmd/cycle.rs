@@ -574,7 +574,10 @@ fn run_build(a: BuildArgs) -> anyhow::Result<()> {
                     a.energy_weight
                 );
             }
-            Some(drivecycle_pipeline::energy::energy_term(&v, a.energy_weight))
+            Some(drivecycle_pipeline::energy::energy_term(
+                &v,
+                a.energy_weight,
+            ))
         }
         None => None,
     };
@@ -677,11 +680,17 @@ fn print_validation(
             .convergence
             .iter()
             .map(|c| {
-                c.best_search_score
-                    .map_or_else(|| format!("{}: -", c.candidates), |s| format!("{}: {s:.2}", c.candidates))
+                c.best_search_score.map_or_else(
+                    || format!("{}: -", c.candidates),
+                    |s| format!("{}: {s:.2}", c.candidates),
+                )
             })
             .collect();
-        writeln!(out, "convergence (candidates: best search score %): {}", cells.join(", "))?;
+        writeln!(
+            out,
+            "convergence (candidates: best search score %): {}",
+            cells.join(", ")
+        )?;
     }
     if let Some(h) = &v.holdout {
         writeln!(

@@ -136,7 +136,8 @@ pub fn compose(r: &RunResults, progress: &mut dyn FnMut(&str)) -> Composed {
         .push(sections::population(&r.build, &traces, &mut charts));
     progress("cycle");
     doc.sections.push(sections::cycle(r, &mut charts));
-    doc.sections.push(validation::section(&r.build, &mut charts));
+    doc.sections
+        .push(validation::section(&r.build, &mut charts));
     progress("analysis");
     doc.sections
         .push(sections::analysis(&r.analysis, &r.gear_series, &mut charts));

@@ -96,19 +96,21 @@ pub(super) fn section(b: &BuildSummary, charts: &mut Charts) -> Section {
     if pts.len() >= 2 {
         let x: Vec<f64> = pts.iter().map(|p| p.0).collect();
         let y: Vec<f64> = pts.iter().map(|p| p.1).collect();
-        blocks.push(charts.add_or_note(
-            "convergence",
-            "Best search score against the candidates generated (1, 2, 5, 10, 20, 50, … on a \
+        blocks.push(
+            charts.add_or_note(
+                "convergence",
+                "Best search score against the candidates generated (1, 2, 5, 10, 20, 50, … on a \
              log scale): where the curve flattens, more candidates gain little",
-            line_chart(
-                &LineChart::new(
-                    "Convergence of the candidate search",
-                    "candidates generated, log₁₀ (3 = 1000, 4 = 10 000)",
-                    "best search score (%)",
-                )
-                .series(Series::new("best so far", &x, &y)),
+                line_chart(
+                    &LineChart::new(
+                        "Convergence of the candidate search",
+                        "candidates generated, log₁₀ (3 = 1000, 4 = 10 000)",
+                        "best search score (%)",
+                    )
+                    .series(Series::new("best so far", &x, &y)),
+                ),
             ),
-        ));
+        );
     }
     if v.holdout.is_none() && v.seeds.is_none() {
         blocks.push(Block::Paragraph(
