@@ -252,7 +252,8 @@ fn statistics_do_not_move_with_the_sample_rate() {
     let (ps, fs) = (p.display().to_string(), out.display().to_string());
     let v = json(&["compare", &fs, "--population", &ps, "--json"]);
     let rows = v["assessments"][0]["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 18);
+    // Param::ALL: the 18 of before, kinetic intensity and the VSP difference.
+    assert_eq!(rows.len(), 20);
     for r in rows {
         let dev = f(&r["deviation_pct"]);
         if r["param"] == "rpa_forward" {

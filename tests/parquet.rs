@@ -164,10 +164,10 @@ fn a_parquet_trace_reads_wherever_a_trace_csv_does() {
 fn strip_names(v: &mut serde_json::Value) {
     match v {
         serde_json::Value::Object(m) => {
-            // The speed–acceleration histogram moves a sample that sits on a bin edge to the
+            // The speed–acceleration and VSP histograms move a sample that sits on a bin edge to the
             // next bin when the CSV's 1e-6 km/h rounding crosses the edge: the exact values
-            // are not the rounded ones, so its bins are not compared.
-            m.retain(|k, x| !x.is_string() && k != "safd");
+            // are not the rounded ones, so their bins are not compared.
+            m.retain(|k, x| !x.is_string() && k != "safd" && k != "vsp");
             m.values_mut().for_each(strip_names);
         }
         serde_json::Value::Array(a) => a.iter_mut().for_each(strip_names),
@@ -185,6 +185,14 @@ fn assert_close(a: &serde_json::Value, b: &serde_json::Value) {
         (V::Object(x), V::Object(y)) => {
             assert_eq!(x.len(), y.len());
             for (k, v) in x {
+                if k == "kinetic_intensity_per_km" {
+                    // PKE over ∫v³dt: its relative error is PKE's, which on a segment crawling
+                    // at 1 m/s is 3e-5 from the CSV's rounding (gpsbabel_dg100_car segment 5:
+                    // PKE 0.0012 m/s², hidden by the absolute floor; KI 0.49 1/km, not).
+                    let (p, q) = (v.as_f64().unwrap(), y[k].as_f64().unwrap());
+                    assert!((p - q).abs() <= 1e-4 * p.abs().max(1e-3), "{k}: {p} vs {q}");
+                    continue;
+                }
                 assert_close(v, &y[k]);
             }
         }
