@@ -516,6 +516,9 @@ fn build_summary(p: &Population, built: &BuildResult) -> BuildSummary {
             .collect(),
         warnings: built.warnings.iter().map(|w| w.message.clone()).collect(),
         set_aside: p.set_aside.clone(),
+        energy: built.external.clone(),
+        convergence: built.convergence.clone(),
+        validation: None,
     }
 }
 
@@ -566,6 +569,8 @@ fn stat_label(p: StatParam) -> (&'static str, f64) {
         StatParam::MaxAccel => ("maximum acceleration (m/s²)", 1.0),
         StatParam::MaxDecel => ("maximum deceleration (m/s²)", 1.0),
         StatParam::Safd => ("SAFD difference (%)", 1.0),
+        StatParam::KineticIntensity => ("kinetic intensity (1/km)", 1.0),
+        StatParam::Vsp => ("VSP-distribution difference (%)", 1.0),
         _ => ("other", 1.0),
     }
 }
