@@ -35,11 +35,34 @@ use crate::{Cycle, CycleError};
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum Method {
-    /// Micro-trips drawn from the speed groups in proportion (the study's method).
+    /// Micro-trips drawn at random from the speed groups in proportion (the study's method);
+    /// `microtrips` is accepted as its old name.
     #[default]
-    Microtrips,
+    #[serde(alias = "microtrips")]
+    Random,
+    /// Local search: the best random candidates improved by swapping, adding and removing
+    /// micro-trips, first improvement first ([`crate::local`]).
+    Local,
+    /// Simulated annealing over the same moves as [`Method::Local`] ([`crate::local`]).
+    Anneal,
+    /// Random draws from k-means clusters of the micro-trips' statistics in proportion to the
+    /// clusters' time ([`crate::cluster`]).
+    Cluster,
     /// A Markov chain over speed × acceleration states learnt from the population.
     Markov,
+}
+
+impl Method {
+    /// The name on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Random => "random",
+            Method::Local => "local",
+            Method::Anneal => "anneal",
+            Method::Cluster => "cluster",
+            Method::Markov => "markov",
+        }
+    }
 }
 
 /// Everything [`build`] needs besides the population.
@@ -65,6 +88,17 @@ pub struct BuildOptions {
     pub method: Method,
     /// Markov-chain settings (for [`Method::Markov`]).
     pub markov: MarkovOptions,
+    /// Moves evaluated by [`Method::Local`] and [`Method::Anneal`] after the random draws,
+    /// all starts together.
+    pub evaluations: usize,
+    /// Number of the best random candidates that [`Method::Local`] and [`Method::Anneal`]
+    /// start from.
+    pub starts: usize,
+    /// Number of k-means clusters for [`Method::Cluster`]; `None`: the number of speed groups.
+    pub clusters: Option<usize>,
+    /// Make a micro-trip that starts or ends moving at a trace end usable by ramping that end
+    /// to rest ([`crate::snippet`]).
+    pub snippets: bool,
     /// Whole cycles assessed and ranked alongside the generated candidates.
     pub offered: Vec<Cycle>,
     /// When the chosen cycle is flagged as not representing the population.
@@ -155,8 +189,12 @@ impl Default for BuildOptions {
             candidates: 20_000,
             seed: 1,
             top: 10,
-            method: Method::Microtrips,
+            method: Method::Random,
             markov: MarkovOptions::default(),
+            evaluations: 20_000,
+            starts: 8,
+            clusters: None,
+            snippets: true,
             offered: Vec::new(),
             gates: Gates::default(),
         }
@@ -233,6 +271,8 @@ pub struct BuildResult {
     pub candidates_generated: usize,
     /// Of those, the ones that missed the target duration's tolerance.
     pub candidates_rejected: usize,
+    /// Moves evaluated after the random draws ([`Method::Local`], [`Method::Anneal`]).
+    pub evaluations: usize,
     /// The Markov chain, for [`Method::Markov`].
     pub markov: Option<MarkovInfo>,
     /// Things the user should know (unusable traces, empty groups).
@@ -242,18 +282,22 @@ pub struct BuildResult {
 }
 
 /// The micro-trip pool: usable micro-trips per group, their sums and sparse SAFD.
-struct Pool {
+pub(crate) struct Pool {
     /// Each micro-trip's sums, packed for the inner loop.
     sums: Vec<Sums>,
-    by_group: Vec<Vec<u32>>,
-    share: Vec<f64>,
-    dur: Vec<f64>,
+    /// Drawable micro-trips per group (speed group, or cluster for [`Method::Cluster`]).
+    pub(crate) by_group: Vec<Vec<u32>>,
+    /// Each group's share of the target.
+    pub(crate) share: Vec<f64>,
+    /// Each micro-trip's duration, s.
+    pub(crate) dur: Vec<f64>,
     safd_off: Vec<u32>,
     safd_bin: Vec<u32>,
     safd_sec: Vec<f64>,
     target: f64,
-    lo: f64,
-    hi: f64,
+    /// Shortest and longest accepted candidate, s.
+    pub(crate) lo: f64,
+    pub(crate) hi: f64,
 }
 
 /// Per-worker buffers, reused from candidate to candidate.
@@ -267,7 +311,7 @@ pub(crate) struct Scratch {
 }
 
 impl Pool {
-    fn scratch(&self, bins: usize) -> Scratch {
+    pub(crate) fn scratch(&self, bins: usize) -> Scratch {
         Scratch {
             perm: self.by_group.clone(),
             used: vec![0; self.by_group.len()],
@@ -318,6 +362,13 @@ impl Pool {
         }
         sc.used.iter_mut().for_each(|x| *x = 0);
         total >= self.lo && total <= self.hi
+    }
+
+    /// The score of the micro-trips `set` (any order), using `sc`'s buffers.
+    pub(crate) fn score_set(&self, scorer: &Scorer, set: &[u32], sc: &mut Scratch) -> f64 {
+        sc.chosen.clear();
+        sc.chosen.extend_from_slice(set);
+        self.score(scorer, sc)
     }
 
     fn score(&self, scorer: &Scorer, sc: &mut Scratch) -> f64 {
@@ -379,7 +430,11 @@ fn search(
 /// How many of the best candidates a search keeps: room for candidates that repeat another's
 /// micro-trips in another order (dropped when the best are joined).
 fn search_keep(opts: &BuildOptions) -> usize {
-    opts.top.max(1) * 4
+    let starts = match opts.method {
+        Method::Local | Method::Anneal => opts.starts,
+        _ => 0,
+    };
+    opts.top.max(starts).max(1) * 4
 }
 
 /// [`search`] over the candidate indices in `range` only.
@@ -476,6 +531,15 @@ fn check_options(o: &BuildOptions) -> Result<(), CycleError> {
     Ok(())
 }
 
+/// The speed group a micro-trip of average speed `v_mps` falls in, by the groups' edges (as
+/// [`Groups::assign`] puts it).
+fn group_of(groups: &Groups, v_mps: f64) -> usize {
+    let n = groups.groups.len();
+    let inner = groups.edges_kmh.get(1..n).unwrap_or(&[]);
+    let v = v_mps * crate::KMH_PER_MPS;
+    inner.iter().take_while(|&&e| v >= e).count()
+}
+
 /// What `build` and `search_only` both start from: the population's statistics, its
 /// micro-trips in their groups, and the target duration with its tolerance band.
 struct Setup {
@@ -488,6 +552,11 @@ struct Setup {
     hi: f64,
     /// Total duration of the usable micro-trips, s.
     usable_s: f64,
+    /// The population followed by the ramped snippets (see [`crate::snippet`]), which the
+    /// snippet micro-trips' `trace` indices point into.
+    all: Vec<Cycle>,
+    /// Notes on the snippets made.
+    snippet_notes: Vec<String>,
 }
 
 impl Setup {
@@ -497,6 +566,27 @@ impl Setup {
         let pop_stats = population_stats(population, &opts.stats)?;
         let mut trips = split_population(population, &th)?;
         let groups = Groups::assign(&mut trips, &opts.grouping)?;
+        let mut all = population.to_vec();
+        let mut snippet_notes = Vec::new();
+        if opts.snippets && opts.method != Method::Markov {
+            let made = crate::snippet::snippets(population, &trips, &pop_stats, &opts.stats)?;
+            if !made.is_empty() {
+                let ramp_s: f64 = made.iter().map(|s| s.ramp_s).sum();
+                snippet_notes.push(format!(
+                    "{} micro-trip(s) at trace ends that start or end moving made usable as \
+                     snippets, ramped to rest at the population's mean acceleration and \
+                     deceleration ({ramp_s:.0} s of ramps in all; --no-snippets leaves them out)",
+                    made.len()
+                ));
+            }
+            for s in made {
+                let mut m = s.trip;
+                m.trace = all.len();
+                m.group = group_of(&groups, m.avg_speed_mps);
+                trips.push(m);
+                all.push(s.cycle);
+            }
+        }
         let usable_s: f64 = trips
             .iter()
             .filter(|m| m.usable())
@@ -517,6 +607,8 @@ impl Setup {
             lo: target * (1.0 - opts.tolerance),
             hi: target * (1.0 + opts.tolerance),
             usable_s,
+            all,
+            snippet_notes,
         })
     }
 }
@@ -548,37 +640,39 @@ fn build_with(
     given: Option<Searched>,
     done: &AtomicUsize,
 ) -> Result<BuildResult, CycleError> {
-    let Setup {
-        th,
-        pop_stats,
-        trips,
-        groups,
-        target,
-        lo,
-        hi,
-        usable_s,
-    } = Setup::new(population, opts)?;
-    let mut notes = usable_notes(population, &trips, &th);
-    let scorer = Scorer::new(&pop_stats, &opts.weights);
+    let st = Setup::new(population, opts)?;
+    let (th, target, lo, hi, usable_s) = (st.th, st.target, st.lo, st.hi, st.usable_s);
+    let mut notes = usable_notes(population, &st.trips, &th);
+    notes.extend(st.snippet_notes.iter().cloned());
+    let scorer = Scorer::new(&st.pop_stats, &opts.weights);
     let weights = &opts.weights;
 
     let mut ranked: Vec<(Ranked, Option<Cycle>)> = Vec::new();
     let mut generated = 0;
     let mut rejected = 0;
     let mut markov_info = None;
+    let mut evaluations = 0;
     if opts.candidates > 0 {
         match opts.method {
-            Method::Microtrips => {
-                let pool = make_pool(
-                    &trips, &groups, population, opts, target, lo, hi, &mut notes,
-                )?;
+            Method::Random | Method::Local | Method::Anneal | Method::Cluster => {
+                let bins = opts.stats.safd.grid().len();
+                let pool = pool_for(&st, population.len(), opts, &mut notes)?;
                 let found = match given {
                     Some(f) => f,
-                    None => search(&pool, &scorer, opts.stats.safd.grid().len(), opts, done),
+                    None => search(&pool, &scorer, bins, opts, done),
                 };
                 generated = opts.candidates;
                 rejected = found.rejected;
-                ranked = joined_candidates(&pool, &found, &trips, population, opts)?;
+                let mut sets = redraw(&pool, &found, opts);
+                if matches!(opts.method, Method::Local | Method::Anneal) {
+                    let anneal = opts.method == Method::Anneal;
+                    let (better, used) =
+                        crate::local::improve(&pool, &scorer, bins, &sets, opts, anneal);
+                    sets = better;
+                    evaluations = used;
+                    done.fetch_add(used, Ordering::Relaxed);
+                }
+                ranked = join_sets(&sets, &st.trips, &st.all, opts)?;
             }
             Method::Markov => {
                 let walks = crate::markov::WalkSearch {
@@ -630,7 +724,7 @@ fn build_with(
     }
     if ranked.is_empty() {
         return Err(CycleError::Degenerate {
-            origin: pop_stats.name.clone(),
+            origin: st.pop_stats.name.clone(),
             message: format!(
                 "none of the {generated} candidates came within ±{:.0} % of the target {target:.0} s; \
                  the micro-trips are long against the target: widen the tolerance, change the \
@@ -639,8 +733,8 @@ fn build_with(
             ),
         });
     }
-    let (out_ranked, (mut cycle, chosen, assessment)) = rerank(ranked, &pop_stats, opts)?;
-    cycle.name = format!("built from {}", pop_stats.name);
+    let (out_ranked, (mut cycle, chosen, assessment)) = rerank(ranked, &st.pop_stats, opts)?;
+    cycle.name = format!("built from {}", st.pop_stats.name);
     let mut warnings = Vec::new();
     if opts.duration_s.is_none() && usable_s < DEFAULT_TARGET_RANGE_S.0 {
         warnings.push(Warning {
@@ -660,8 +754,8 @@ fn build_with(
     warnings.extend(gate_warnings(
         &cycle,
         chosen_trips,
-        &trips,
-        &groups,
+        &st.trips,
+        &st.groups,
         &assessment,
         weights,
         opts,
@@ -673,14 +767,15 @@ fn build_with(
         target_duration_s: target,
         tolerance: opts.tolerance,
         weights: weights.clone(),
-        population: pop_stats,
+        population: st.pop_stats,
         chosen,
         assessment,
         ranked: out_ranked,
-        microtrips: trips,
-        groups,
+        microtrips: st.trips,
+        groups: st.groups,
         candidates_generated: generated,
         candidates_rejected: rejected,
+        evaluations,
         markov: markov_info,
         notes,
         warnings,
@@ -714,21 +809,32 @@ fn usable_notes(population: &[Cycle], trips: &[MicroTrip], th: &Thresholds) -> V
     notes
 }
 
-/// The best distinct micro-trip sets of a search, each redrawn from its stream and joined in a
+/// A candidate's micro-trips in the order they are joined, with its search score and index.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Set {
+    pub(crate) score: f64,
+    pub(crate) index: u64,
+    pub(crate) order: Vec<u32>,
+}
+
+/// How many distinct sets are redrawn from a search: the ranked ones, and for the local
+/// methods their starts.
+fn redraw_limit(opts: &BuildOptions) -> usize {
+    match opts.method {
+        Method::Local | Method::Anneal => opts.top.max(opts.starts).max(1),
+        _ => opts.top.max(1),
+    }
+}
+
+/// The best distinct micro-trip sets of a search, each redrawn from its stream and put in a
 /// random order drawn from the same stream.
-fn joined_candidates(
-    pool: &Pool,
-    found: &Searched,
-    trips: &[MicroTrip],
-    population: &[Cycle],
-    opts: &BuildOptions,
-) -> Result<Vec<(Ranked, Option<Cycle>)>, CycleError> {
+fn redraw(pool: &Pool, found: &Searched, opts: &BuildOptions) -> Vec<Set> {
     let base = ChaCha8Rng::seed_from_u64(opts.seed);
     let mut sc = pool.scratch(opts.stats.safd.grid().len());
     let mut seen = std::collections::HashSet::new();
-    let mut ranked = Vec::new();
-    for &(search_score, index) in &found.top.items {
-        if seen.len() == opts.top.max(1) {
+    let mut out = Vec::new();
+    for &(score, index) in &found.top.items {
+        if seen.len() == redraw_limit(opts) {
             break;
         }
         let mut rng = stream(&base, index);
@@ -744,21 +850,39 @@ fn joined_candidates(
             let j = rng.gen_range(0..=i);
             order.swap(i, j);
         }
-        let refs: Vec<&MicroTrip> = order.iter().map(|&t| &trips[t as usize]).collect();
-        let name = format!("candidate {index} (seed {})", opts.seed);
-        let mut cyc = join(name, population, &refs)?;
+        out.push(Set {
+            score,
+            index,
+            order,
+        });
+    }
+    out
+}
+
+/// The sets joined into cycles, at most `opts.top` of them.
+fn join_sets(
+    sets: &[Set],
+    trips: &[MicroTrip],
+    all: &[Cycle],
+    opts: &BuildOptions,
+) -> Result<Vec<(Ranked, Option<Cycle>)>, CycleError> {
+    let mut ranked = Vec::new();
+    for s in sets.iter().take(opts.top.max(1)) {
+        let refs: Vec<&MicroTrip> = s.order.iter().map(|&t| &trips[t as usize]).collect();
+        let name = format!("candidate {} (seed {})", s.index, opts.seed);
+        let mut cyc = join(name, all, &refs)?;
         // A built cycle starts at t = 0 whichever micro-trip comes first.
         let t0 = cyc.time_s[0];
         cyc.time_s.iter_mut().for_each(|t| *t -= t0);
         ranked.push((
             Ranked {
                 rank: 0,
-                source: Source::Generated { index },
-                search_score,
+                source: Source::Generated { index: s.index },
+                search_score: s.score,
                 score: f64::NAN,
                 duration_s: cyc.duration_s(),
                 distance_m: cyc.distance_m(),
-                microtrips: order.iter().map(|&t| t as usize).collect(),
+                microtrips: s.order.iter().map(|&t| t as usize).collect(),
             },
             Some(cyc),
         ));
@@ -895,11 +1019,30 @@ fn gate_warnings(
     out
 }
 
+/// The pool of `make_pool` for the setup's target, regrouped into clusters for
+/// [`Method::Cluster`].
+fn pool_for(
+    st: &Setup,
+    n_traces: usize,
+    opts: &BuildOptions,
+    notes: &mut Vec<String>,
+) -> Result<Pool, CycleError> {
+    let mut pool = make_pool(
+        &st.trips, &st.groups, &st.all, n_traces, opts, st.target, st.lo, st.hi, notes,
+    )?;
+    if opts.method == Method::Cluster {
+        let k = opts.clusters.unwrap_or(st.groups.groups.len());
+        notes.push(crate::cluster::regroup(&mut pool, &st.trips, k, opts.seed)?);
+    }
+    Ok(pool)
+}
+
 #[allow(clippy::too_many_arguments)]
 fn make_pool(
     trips: &[MicroTrip],
     groups: &Groups,
     population: &[Cycle],
+    n_traces: usize,
     opts: &BuildOptions,
     target: f64,
     lo: f64,
@@ -933,7 +1076,7 @@ fn make_pool(
         .flatten()
         .map(|&k| trips[k as usize].duration_s)
         .sum();
-    let origin = format!("population ({} traces)", population.len());
+    let origin = format!("population ({n_traces} traces)");
     if usable_time <= 0.0 {
         return Err(CycleError::Degenerate {
             origin,
@@ -1030,9 +1173,7 @@ fn make_pool(
 pub fn search_only(population: &[Cycle], opts: &BuildOptions) -> Result<(usize, f64), CycleError> {
     let st = Setup::new(population, opts)?;
     let mut notes = Vec::new();
-    let pool = make_pool(
-        &st.trips, &st.groups, population, opts, st.target, st.lo, st.hi, &mut notes,
-    )?;
+    let pool = pool_for(&st, population.len(), opts, &mut notes)?;
     let scorer = Scorer::new(&st.pop_stats, &opts.weights);
     let found = search(
         &pool,
@@ -1103,7 +1244,7 @@ pub fn search_range(
     start: usize,
     end: usize,
 ) -> Result<SearchPart, CycleError> {
-    if opts.method != Method::Microtrips {
+    if opts.method == Method::Markov {
         return Err(CycleError::Options {
             message: "only the micro-trip method's search can be split into ranges".into(),
         });
@@ -1118,9 +1259,7 @@ pub fn search_range(
     }
     let st = Setup::new(population, opts)?;
     let mut notes = Vec::new();
-    let pool = make_pool(
-        &st.trips, &st.groups, population, opts, st.target, st.lo, st.hi, &mut notes,
-    )?;
+    let pool = pool_for(&st, population.len(), opts, &mut notes)?;
     let scorer = Scorer::new(&st.pop_stats, &opts.weights);
     let found = search_in(
         &pool,
@@ -1147,7 +1286,7 @@ pub fn build_searched(
     opts: &BuildOptions,
     part: &SearchPart,
 ) -> Result<BuildResult, CycleError> {
-    if opts.method != Method::Microtrips {
+    if opts.method == Method::Markov {
         return Err(CycleError::Options {
             message: "only the micro-trip method's search can be split into ranges".into(),
         });

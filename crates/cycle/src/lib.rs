@@ -6,13 +6,16 @@
 pub mod assess;
 pub mod build;
 mod bundled;
+mod cluster;
 mod error;
 pub mod fastsim;
+mod local;
 pub mod markov;
 pub mod microtrip;
 pub mod resample;
 mod score;
 pub mod screen;
+mod snippet;
 pub mod stats;
 mod trace;
 
