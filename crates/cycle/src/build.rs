@@ -528,6 +528,15 @@ fn check_options(o: &BuildOptions) -> Result<(), CycleError> {
     if o.weights.is_empty() {
         return bad("every weight is 0: nothing to assess candidates by".into());
     }
+    if matches!(o.method, Method::Local | Method::Anneal) && o.starts == 0 {
+        return bad(format!(
+            "{} search needs to start from at least one random candidate (starts is 0)",
+            o.method.name()
+        ));
+    }
+    if o.clusters == Some(0) {
+        return bad("the number of clusters is 0; expected at least 1".into());
+    }
     Ok(())
 }
 
@@ -1032,7 +1041,9 @@ fn pool_for(
     )?;
     if opts.method == Method::Cluster {
         let k = opts.clusters.unwrap_or(st.groups.groups.len());
-        notes.push(crate::cluster::regroup(&mut pool, &st.trips, k, opts.seed)?);
+        notes.push(crate::cluster::regroup(
+            &mut pool, &st.trips, n_traces, k, opts.seed,
+        )?);
     }
     Ok(pool)
 }
@@ -1672,8 +1683,32 @@ mod tests {
             (0..60).map(|i| 10.0 + f64::from(i % 7)).collect(),
         )
         .unwrap();
-        let m = build(&[cruise], &o).unwrap_err().to_string();
+        let plain = BuildOptions {
+            snippets: false,
+            ..BuildOptions::default()
+        };
+        let m = build(std::slice::from_ref(&cruise), &plain)
+            .unwrap_err()
+            .to_string();
         assert!(m.contains("no micro-trip starts and ends at rest"), "{m}");
+        // With snippets the cruise, ramped at both ends, is the cycle: it starts and ends at
+        // rest and holds every logged sample.
+        let r = build(
+            std::slice::from_ref(&cruise),
+            &BuildOptions {
+                candidates: 10,
+                ..BuildOptions::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(r.cycle.speed_mps[0], 0.0);
+        assert_eq!(*r.cycle.speed_mps.last().unwrap(), 0.0);
+        assert!(r.cycle.len() > cruise.len());
+        assert!(
+            r.notes.iter().any(|n| n.contains("snippets")),
+            "{:?}",
+            r.notes
+        );
         let k = Cycle::load("kathmandu").unwrap();
         let long = BuildOptions {
             duration_s: Some(3600.0),

@@ -134,9 +134,12 @@ pub(crate) fn kmeans(x: &[Vec<f64>], k: usize, seed: u64) -> Vec<usize> {
 }
 
 /// Replaces the pool's groups by `k` clusters of all the micro-trips; returns a note on them.
+/// Micro-trips of `trace ≥ n_traces` are snippets ([`crate::snippet`]): the time of the piece
+/// each stands for counts once, as the snippet's.
 pub(crate) fn regroup(
     pool: &mut Pool,
     trips: &[MicroTrip],
+    n_traces: usize,
     k: usize,
     seed: u64,
 ) -> Result<String, CycleError> {
@@ -155,9 +158,17 @@ pub(crate) fn regroup(
         }
     }
     by_group.iter_mut().for_each(|v| v.sort_unstable());
+    let twins: std::collections::HashSet<(&str, usize)> = trips
+        .iter()
+        .filter(|m| m.trace >= n_traces)
+        .map(|m| (m.trace_name.as_str(), m.index))
+        .collect();
     let mut time = vec![0.0; k];
     for (m, &c) in trips.iter().zip(&assign) {
-        time[c] += m.duration_s;
+        let replaced = m.trace < n_traces && twins.contains(&(m.trace_name.as_str(), m.index));
+        if !replaced {
+            time[c] += m.duration_s;
+        }
     }
     let all_s: f64 = time.iter().sum();
     let mut share: Vec<f64> = (0..k)

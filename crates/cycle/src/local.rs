@@ -10,8 +10,10 @@
 //! * **local**: first-improvement hill climbing. The neighbourhood of the current set is listed
 //!   (swaps within the same group first, then every other swap, add and remove, each part in a
 //!   random order) and scored in that order; the first move that lowers the score is taken and
-//!   the neighbourhood listed again. A set no move improves is a local optimum: that start
-//!   stops and leaves the rest of its budget unused.
+//!   the neighbourhood listed again. A set no move improves is a local optimum; with budget
+//!   left, the search goes on from the best set seen kicked by [`KICK`] random moves (iterated
+//!   local search, Lourenço, Martin & Stützle, *Iterated local search*, Handbook of
+//!   Metaheuristics, 2003; cited from memory), until the budget is spent.
 //! * **anneal**: each step scores one random feasible move (a swap three times in five, within
 //!   the same group when it has a micro-trip left; else an add or a remove) and takes it by the
 //!   Metropolis rule, always when it does not worsen the score, with probability
@@ -24,6 +26,9 @@ use rayon::prelude::*;
 
 use crate::build::{BuildOptions, Pool, Scratch, Set};
 use crate::score::{stream, Scorer};
+
+/// Random moves that kick a local optimum before climbing again.
+pub(crate) const KICK: usize = 3;
 
 /// Salt of the seed of the moves' streams, so they differ from the candidate streams.
 const MOVE_SALT: u64 = 0x6c6f_6361_6c5f_6d76;
@@ -137,7 +142,8 @@ pub(crate) fn improve(
     (all, used)
 }
 
-/// First-improvement hill climbing from `start` with at most `budget` moves scored.
+/// First-improvement hill climbing from `start`, kicked at each local optimum, with at most
+/// `budget` moves scored.
 fn climb(
     sp: &Space,
     start: &Set,
@@ -147,7 +153,49 @@ fn climb(
 ) -> (Set, usize) {
     let mut set = start.order.clone();
     let mut cur = sp.score(&set, sc);
-    let mut total = sp.total_s(&set);
+    let mut used = 0;
+    let (mut best, mut best_set) = (cur, set.clone());
+    let mut cand = Vec::new();
+    loop {
+        used += climb_once(sp, &mut set, &mut cur, budget - used, rng, sc);
+        if cur < best - 1e-12 {
+            best = cur;
+            best_set.clone_from(&set);
+        }
+        if used >= budget {
+            break;
+        }
+        set.clone_from(&best_set);
+        for _ in 0..KICK {
+            if let Some(mv) = random_move(sp, &set, sp.total_s(&set), rng) {
+                Space::apply(&set, mv, &mut cand);
+                std::mem::swap(&mut set, &mut cand);
+            }
+        }
+        cur = sp.score(&set, sc);
+        used += 1;
+    }
+    (
+        Set {
+            score: best,
+            index: start.index,
+            order: best_set,
+        },
+        used,
+    )
+}
+
+/// Climbs from `set` (score `cur`) to a local optimum or until `budget` moves are scored;
+/// returns the moves scored.
+fn climb_once(
+    sp: &Space,
+    set: &mut Vec<u32>,
+    cur: &mut f64,
+    budget: usize,
+    rng: &mut ChaCha8Rng,
+    sc: &mut Scratch,
+) -> usize {
+    let mut total = sp.total_s(set);
     let mut used = 0;
     let (mut same, mut other, mut cand) = (Vec::new(), Vec::new(), Vec::new());
     'climb: while used < budget {
@@ -162,7 +210,7 @@ fn climb(
         for (p, &t) in set.iter().enumerate() {
             for &u in &unused {
                 let mv = Move::Swap(p, u);
-                if sp.feasible(&set, total, mv).is_some() {
+                if sp.feasible(set, total, mv).is_some() {
                     if sp.group[u as usize] == sp.group[t as usize] {
                         same.push(mv);
                     } else {
@@ -170,12 +218,12 @@ fn climb(
                     }
                 }
             }
-            if sp.feasible(&set, total, Move::Remove(p)).is_some() {
+            if sp.feasible(set, total, Move::Remove(p)).is_some() {
                 other.push(Move::Remove(p));
             }
         }
         for &u in &unused {
-            if sp.feasible(&set, total, Move::Add(u)).is_some() {
+            if sp.feasible(set, total, Move::Add(u)).is_some() {
                 other.push(Move::Add(u));
             }
         }
@@ -186,26 +234,19 @@ fn climb(
                 break 'climb;
             }
             used += 1;
-            Space::apply(&set, mv, &mut cand);
+            Space::apply(set, mv, &mut cand);
             let s = sp.score(&cand, sc);
-            if s < cur - 1e-12 {
-                std::mem::swap(&mut set, &mut cand);
-                cur = s;
-                total = sp.total_s(&set);
+            if s < *cur - 1e-12 {
+                std::mem::swap(set, &mut cand);
+                *cur = s;
+                total = sp.total_s(set);
                 continue 'climb;
             }
         }
         // No move improves: a local optimum.
         break;
     }
-    (
-        Set {
-            score: cur,
-            index: start.index,
-            order: set,
-        },
-        used,
-    )
+    used
 }
 
 fn shuffle<T>(v: &mut [T], rng: &mut ChaCha8Rng) {

@@ -38,7 +38,21 @@ pub struct MarkovOptions {
     pub speed_bin_kmh: f64,
     /// Width of an acceleration bin (centred on multiples of it), m/s².
     pub accel_bin_mps2: f64,
+    /// Order of the chain: a state is the last `order` (speed, acceleration) bins, 1–3.
+    #[serde(default = "one")]
+    pub order: usize,
+    /// SAFD matching: a walk whose SAFD difference from the population's is above this, %, is
+    /// rejected before the weighted criterion picks among the rest; `None` keeps every walk.
+    #[serde(default)]
+    pub max_safd_pct: Option<f64>,
 }
+
+fn one() -> usize {
+    1
+}
+
+/// Highest chain order: past it the states are mostly seen once on a day of driving.
+pub const MAX_ORDER: usize = 3;
 
 impl Default for MarkovOptions {
     fn default() -> Self {
@@ -46,6 +60,8 @@ impl Default for MarkovOptions {
             step_s: 1.0,
             speed_bin_kmh: 5.0,
             accel_bin_mps2: 0.25,
+            order: 1,
+            max_safd_pct: None,
         }
     }
 }
@@ -103,6 +119,21 @@ impl Chain {
                 message: format!("Markov bins need positive widths, got {o:?}"),
             });
         }
+        if !(1..=MAX_ORDER).contains(&o.order) {
+            return Err(CycleError::Options {
+                message: format!(
+                    "the Markov chain's order is {}; expected 1 to {MAX_ORDER}",
+                    o.order
+                ),
+            });
+        }
+        if let Some(m) = o.max_safd_pct {
+            if !(m.is_finite() && m > 0.0) {
+                return Err(CycleError::Options {
+                    message: format!("the Markov SAFD limit is {m} %; expected > 0"),
+                });
+            }
+        }
         let width = o.speed_bin_kmh / KMH_PER_MPS;
         let sbin = |v: f64| {
             if v < idle_mps {
@@ -112,7 +143,10 @@ impl Chain {
             }
         };
         let abin = |a: f64| (a / o.accel_bin_mps2).round() as i32;
-        let mut ids: HashMap<(u32, i32), u32> = HashMap::new();
+        // Base states (speed bin, acceleration bin), and the chain's states: the last `order`
+        // base states, padded with `u32::MAX` (sparse: only those seen get an id).
+        let mut base: HashMap<(u32, i32), u32> = HashMap::new();
+        let mut ids: HashMap<[u32; MAX_ORDER], u32> = HashMap::new();
         let mut speed_bin = Vec::new();
         let mut sum_a = Vec::new();
         let mut sum_v = Vec::new();
@@ -127,11 +161,22 @@ impl Chain {
             };
             let v = &r.speed_mps;
             let mut prev: Option<u32> = None;
+            let mut hist: Vec<u32> = Vec::with_capacity(o.order + 1);
             for i in 0..v.len() - 1 {
                 let a = (v[i + 1] - v[i]) / o.step_s;
-                let key = (sbin(v[i]), abin(a));
+                let bkey = (sbin(v[i]), abin(a));
+                let next_base = base.len() as u32;
+                hist.push(*base.entry(bkey).or_insert(next_base));
+                if hist.len() > o.order {
+                    hist.remove(0);
+                }
+                if hist.len() < o.order {
+                    continue;
+                }
+                let mut key = [u32::MAX; MAX_ORDER];
+                key[..o.order].copy_from_slice(&hist);
                 let id = *ids.entry(key).or_insert_with(|| {
-                    speed_bin.push(key.0);
+                    speed_bin.push(bkey.0);
                     sum_a.push(0.0);
                     sum_v.push(0.0);
                     seen.push(0.0);
@@ -272,11 +317,37 @@ impl Chain {
     }
 }
 
+/// Above this many states the dense LU (n³) would take longer than the walks: the stationary
+/// distribution is iterated on the sparse rows instead.
+const DENSE_STATES: usize = 800;
+
 /// The chain's stationary distribution from its counted rows: πᵀ(P − I) = 0 with Σπ = 1 (the
 /// last equation replaced), by LU. A reducible chain has no unique solution: then the observed
-/// state shares `seen` stand in.
+/// state shares `seen` stand in. Past [`DENSE_STATES`] states (higher orders), power iteration
+/// πₖ₊₁ = πₖP on the sparse rows from the observed shares, until the L1 change is under 10⁻¹⁰
+/// or after 2 000 steps.
 fn stationary(rows: &[Vec<(u32, f64)>], seen: &[f64]) -> DVector<f64> {
     let n = rows.len();
+    if n > DENSE_STATES {
+        let tot: f64 = seen.iter().sum();
+        let mut pi: Vec<f64> = seen.iter().map(|k| k / tot).collect();
+        let row_tot: Vec<f64> = rows.iter().map(|r| r.iter().map(|x| x.1).sum()).collect();
+        let mut next = vec![0.0; n];
+        for _ in 0..2000 {
+            next.iter_mut().for_each(|x| *x = 0.0);
+            for (s, r) in rows.iter().enumerate() {
+                for &(t, c) in r {
+                    next[t as usize] += pi[s] * c / row_tot[s];
+                }
+            }
+            let change: f64 = pi.iter().zip(&next).map(|(a, b)| (a - b).abs()).sum();
+            std::mem::swap(&mut pi, &mut next);
+            if change < 1e-10 {
+                break;
+            }
+        }
+        return DVector::from_vec(pi);
+    }
     let mut a = DMatrix::<f64>::zeros(n, n);
     for (s, r) in rows.iter().enumerate() {
         let tot: f64 = r.iter().map(|x| x.1).sum();
@@ -374,7 +445,29 @@ pub(crate) fn search(
         let cuts = crate::stats::cut(t, v, &th);
         s.stops = cuts.stops.len() as f64;
         s.microtrips = cuts.spans.len() as f64;
-        scorer.scalar(&s) + scorer.safd_part(s.duration_s, acc, touched)
+        let Some(limit) = opts.markov.max_safd_pct else {
+            return Some(scorer.scalar(&s) + scorer.safd_part(s.duration_s, acc, touched));
+        };
+        // SAFD matching: Σ(c − p)² over the bins, as `Scorer::safd_part` forms it.
+        let inv = if s.duration_s > 0.0 {
+            1.0 / s.duration_s
+        } else {
+            0.0
+        };
+        let mut x = scorer.p2;
+        for &b in touched.iter() {
+            let c = acc[b as usize] * inv;
+            let p = scorer.pop_safd[b as usize];
+            x += (c - p) * (c - p) - p * p;
+            acc[b as usize] = 0.0;
+        }
+        touched.clear();
+        let diff_pct = if scorer.p2 > 0.0 {
+            x.max(0.0) / scorer.p2 * 100.0
+        } else {
+            0.0
+        };
+        (diff_pct <= limit).then(|| scorer.scalar(&s) + scorer.safd_term(x))
     };
     let idle = th.idle_mps();
     let (top, rejected, walked) = (0..n.div_ceil(CHUNK))
@@ -389,10 +482,9 @@ pub(crate) fn search(
                     let mut rng = stream(&base, i as u64);
                     let ok = chain.walk(&mut rng, lo, hi, t, v);
                     walked.add(v, idle);
-                    if ok {
-                        top.offer(score_walk(t, v, acc, touched), i as u64);
-                    } else {
-                        rejected += 1;
+                    match ok.then(|| score_walk(t, v, acc, touched)).flatten() {
+                        Some(score) => top.offer(score, i as u64),
+                        None => rejected += 1,
                     }
                 }
                 (top, rejected, walked)
@@ -422,11 +514,19 @@ pub(crate) fn search(
     if best.is_empty() {
         return Err(CycleError::Degenerate {
             origin: format!("population ({} traces)", population.len()),
-            message: format!(
-                "none of the {n} Markov walks came to rest within ±{:.0} % of the target: the \
-                 population rarely stops; widen the tolerance or change the duration",
-                opts.tolerance * 100.0
-            ),
+            message: match opts.markov.max_safd_pct {
+                Some(m) => format!(
+                    "none of the {n} Markov walks came to rest within ±{:.0} % of the target \
+                     with a SAFD difference under {m} %: widen the tolerance, raise the SAFD \
+                     limit or generate more walks",
+                    opts.tolerance * 100.0
+                ),
+                None => format!(
+                    "none of the {n} Markov walks came to rest within ±{:.0} % of the target: \
+                     the population rarely stops; widen the tolerance or change the duration",
+                    opts.tolerance * 100.0
+                ),
+            },
         });
     }
     Ok((MarkovFound { best, rejected }, info))

@@ -13,7 +13,7 @@
 //! out as before.
 
 use crate::microtrip::MicroTrip;
-use crate::stats::{cut, CycleStats, Param, StatsOptions, Sums, Thresholds};
+use crate::stats::{CycleStats, Param, StatsOptions, Sums, Thresholds};
 use crate::{Cycle, CycleError};
 
 /// A ramped piece: its own cycle and its micro-trip over all of it.
@@ -27,20 +27,19 @@ pub(crate) struct Snippet {
     pub(crate) ramp_s: f64,
 }
 
-/// Times (after `t0`, every second, ending at `t0 + v/rate`) and speeds of a straight ramp from
-/// `v` m/s down to 0 at `rate` m/s².
+/// Times (every second after `t0`) and speeds of a straight ramp from `v` m/s down to 0 at
+/// most at `rate` m/s²: it lasts `v/rate` rounded up to whole seconds (so a 1 Hz trace stays on
+/// its grid), at the rate that makes it end at rest on its last second.
 fn ramp_down(t0: f64, v: f64, rate: f64) -> (Vec<f64>, Vec<f64>) {
-    let dur = v / rate;
-    let (mut t, mut s) = (Vec::new(), Vec::new());
-    let mut k = 1.0;
-    // Steps closer than 1 ms to the end merge into it.
-    while k < dur - 1e-3 {
-        t.push(t0 + k);
-        s.push(v - rate * k);
-        k += 1.0;
-    }
-    t.push(t0 + dur);
-    s.push(0.0);
+    // Rounding noise of v/rate does not add a second.
+    let n = (v / rate - 1e-9).ceil().max(1.0);
+    let r = v / n;
+    let (t, s) = (1..=n as u64)
+        .map(|k| {
+            let k = k as f64;
+            (t0 + k, if k < n { v - r * k } else { 0.0 })
+        })
+        .unzip();
     (t, s)
 }
 
@@ -74,7 +73,7 @@ pub(crate) fn snippets(
             // Idle, then the mirror image of a ramp down at the average acceleration.
             let v0 = c.speed_mps[m.first_sample];
             let (rt, rv) = ramp_down(0.0, v0, accel);
-            let up_s = v0 / accel;
+            let up_s = rt.last().copied().unwrap_or(0.0);
             let start = t_first - up_s - th.min_stop_s;
             t.push(start);
             v.push(0.0);
@@ -102,11 +101,9 @@ pub(crate) fn snippets(
         let cycle = Cycle::new(format!("{} #{} (snippet)", c.name, m.index), t, v)?;
         let last = cycle.len() - 1;
         let mut sums = Sums::over(&cycle, 0, last, th, &grid, |_, _| {});
-        // Stops as `split_microtrips` counts them: those the piece closes, plus the one its
-        // ramp down ends in.
-        let cuts = cut(&cycle.time_s, &cycle.speed_mps, th);
-        sums.stops = cuts.stops.iter().filter(|&&s| s > 0 && s <= last).count() as f64
-            + f64::from(u8::from(ends_ramped));
+        // The stops the piece closes in its trace (on its own, the stop it closes is cut short
+        // at its first sample), plus the one its ramp down ends in.
+        sums.stops = m.sums.stops + f64::from(u8::from(ends_ramped));
         sums.microtrips = 1.0;
         let trip = MicroTrip {
             trace: m.trace,
@@ -150,9 +147,49 @@ mod tests {
         let (t, v) = ramp_down(10.0, 2.0, 0.5);
         assert_eq!(t, vec![11.0, 12.0, 13.0, 14.0]);
         assert_eq!(v, vec![1.5, 1.0, 0.5, 0.0]);
-        // 3 m/s at 2 m/s²: 1.5 s, one sample at 1 s (1 m/s) and rest at 1.5 s.
+        // 3 m/s at 2 m/s²: 1.5 s rounds up to 2 s at 1.5 m/s²: 1.5 m/s at 1 s, rest at 2 s.
         let (t, v) = ramp_down(0.0, 3.0, 2.0);
-        assert_eq!(t, vec![1.0, 1.5]);
-        assert_eq!(v, vec![1.0, 0.0]);
+        assert_eq!(t, vec![1.0, 2.0]);
+        assert_eq!(v, vec![1.5, 0.0]);
+    }
+
+    /// A trace cruising at 10 m/s for 60 s with a stop in the middle: its first piece starts
+    /// moving and its last ends moving. With mean acceleration and deceleration of the trace
+    /// (by hand below), each becomes a snippet at rest at both ends, keeping its logged samples.
+    #[test]
+    fn pieces_that_start_or_end_moving_are_ramped_to_rest() {
+        let mut v = vec![10.0; 20];
+        v.extend([5.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 5.0]);
+        v.extend(vec![10.0; 20]);
+        let t: Vec<f64> = (0..v.len()).map(|i| i as f64).collect();
+        let c = Cycle::new("cruise-stop-cruise", t, v.clone()).unwrap();
+        let opts = StatsOptions::default();
+        let trips = crate::split_microtrips(&c, 0, &opts.thresholds).unwrap();
+        assert_eq!(trips.len(), 2);
+        assert!(!trips[0].starts_at_rest && !trips[1].ends_at_rest);
+        let pop = crate::stats(&c, &opts).unwrap();
+        // 5 m/s² over the two 1 s steps down and up: average acceleration and deceleration
+        // magnitudes 5 m/s², so a 10 m/s end ramps over 2 s (5 m/s at 1 s, rest at 2 s).
+        assert!(
+            (pop.avg_accel_mps2 - 5.0).abs() < 1e-9,
+            "{}",
+            pop.avg_accel_mps2
+        );
+        let s = snippets(&[c], &trips, &pop, &opts).unwrap();
+        assert_eq!(s.len(), 2);
+        let first = &s[0].cycle;
+        // Idle for the shortest stop, the ramp up, then the logged samples from 10 m/s.
+        let n0 = opts.thresholds.min_stop_s;
+        assert_eq!(first.speed_mps[..4], [0.0, 0.0, 5.0, 10.0]);
+        assert_eq!(first.time_s[1] - first.time_s[0], n0);
+        assert_eq!(s[0].ramp_s, n0 + 2.0);
+        let last = &s[1].cycle;
+        assert_eq!(last.speed_mps[last.len() - 3..], [10.0, 5.0, 0.0]);
+        assert_eq!(s[1].ramp_s, 2.0);
+        assert!(s.iter().all(|x| x.trip.usable()));
+        // The first piece closes the trace's stop; the second closes none, and its ramp ends
+        // in one.
+        assert_eq!(s[0].trip.sums.stops, 1.0);
+        assert_eq!(s[1].trip.sums.stops, 1.0);
     }
 }

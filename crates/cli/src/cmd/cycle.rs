@@ -171,10 +171,29 @@ pub struct MicrotripsArgs {
 
 #[derive(Clone, Copy, ValueEnum)]
 enum MethodArg {
-    /// Micro-trips drawn from the speed groups in proportion (the study's method).
-    Microtrips,
+    /// Micro-trips drawn at random from the speed groups in proportion (the study's method).
+    #[value(alias = "microtrips")]
+    Random,
+    /// The best random candidates improved by hill climbing (swap, add, remove micro-trips).
+    Local,
+    /// Simulated annealing over the same moves.
+    Anneal,
+    /// Random draws from k-means clusters of the micro-trips' statistics.
+    Cluster,
     /// Random walks on a speed × acceleration Markov chain learnt from the population.
     Markov,
+}
+
+impl MethodArg {
+    pub(crate) fn method(self) -> Method {
+        match self {
+            MethodArg::Random => Method::Random,
+            MethodArg::Local => Method::Local,
+            MethodArg::Anneal => Method::Anneal,
+            MethodArg::Cluster => Method::Cluster,
+            MethodArg::Markov => Method::Markov,
+        }
+    }
 }
 
 #[derive(Args)]
@@ -213,8 +232,27 @@ pub struct BuildArgs {
     #[arg(long, default_value_t = BuildOptions::default().top)]
     top: usize,
     /// How candidates are made.
-    #[arg(long, value_enum, default_value_t = MethodArg::Microtrips)]
+    #[arg(long, value_enum, default_value_t = MethodArg::Random)]
     method: MethodArg,
+    /// local, anneal: moves scored after the random draws, all starts together.
+    #[arg(long, value_name = "N", default_value_t = BuildOptions::default().evaluations)]
+    evaluations: usize,
+    /// local, anneal: number of the best random candidates to start from.
+    #[arg(long, value_name = "K", default_value_t = BuildOptions::default().starts)]
+    starts: usize,
+    /// cluster: number of k-means clusters (default: the number of speed groups).
+    #[arg(long, value_name = "K")]
+    clusters: Option<usize>,
+    /// Leave out micro-trips at trace ends that start or end moving (by default they are
+    /// ramped to rest and drawn as snippets).
+    #[arg(long)]
+    no_snippets: bool,
+    /// Markov: order of the chain (a state is the last N speed × acceleration bins).
+    #[arg(long, value_name = "N", default_value_t = MarkovOptions::default().order)]
+    order: usize,
+    /// Markov: reject walks whose SAFD difference from the population is above this, %.
+    #[arg(long, value_name = "PCT")]
+    markov_max_safd_pct: Option<f64>,
     /// Markov: uniform step the traces are resampled to, s.
     #[arg(long, value_name = "S", default_value_t = MarkovOptions::default().step_s)]
     markov_step_s: f64,
@@ -555,15 +593,18 @@ fn run_build(a: BuildArgs) -> anyhow::Result<()> {
         candidates: a.candidates,
         seed: a.seed,
         top: a.top,
-        method: match a.method {
-            MethodArg::Microtrips => Method::Microtrips,
-            MethodArg::Markov => Method::Markov,
-        },
+        method: a.method.method(),
         markov: MarkovOptions {
             step_s: a.markov_step_s,
             speed_bin_kmh: a.markov_speed_bin_kmh,
             accel_bin_mps2: a.markov_accel_bin_mps2,
+            order: a.order,
+            max_safd_pct: a.markov_max_safd_pct,
         },
+        evaluations: a.evaluations,
+        starts: a.starts,
+        clusters: a.clusters,
+        snippets: !a.no_snippets,
         offered,
         gates: Gates {
             min_group_share_pct: a.min_group_share_pct,
@@ -634,7 +675,7 @@ fn print_build(
     )?;
     writeln!(
         out,
-        "target: {:.0} s ±{:.0} %; {} {} candidates (seed {}), {} outside the tolerance",
+        "target: {:.0} s ±{:.0} %; {} {} candidates (seed {}), {} outside the tolerance; method {}{}",
         r.target_duration_s,
         r.tolerance * 100.0,
         r.candidates_generated,
@@ -643,7 +684,13 @@ fn print_build(
             _ => "micro-trip",
         },
         r.seed,
-        r.candidates_rejected
+        r.candidates_rejected,
+        r.method.name(),
+        if r.evaluations > 0 {
+            format!(", then {} moves scored", r.evaluations)
+        } else {
+            String::new()
+        }
     )?;
     if let Some(m) = &r.markov {
         writeln!(
