@@ -314,6 +314,36 @@ fn markov_build_ends_at_rest_near_the_target() {
     );
 }
 
+/// `--method local` reports the moves it scored, `microtrips` still names the random draw, and
+/// a Markov order past 3 is an error that names it.
+#[test]
+fn build_methods_on_the_command_line() {
+    let d = tempfile::tempdir().unwrap();
+    let ps = d.path().join("l.csv").display().to_string();
+    let base = [
+        "build",
+        "kathmandu",
+        "--duration",
+        "900",
+        "-o",
+        &ps,
+        "--json",
+    ];
+    let v = json(&[&base[..], &["--method", "local", "--candidates", "200"]].concat());
+    assert_eq!(v["method"], "local");
+    assert!(
+        v["evaluations"].as_u64().unwrap() > 0,
+        "{}",
+        v["evaluations"]
+    );
+    let v = json(&[&base[..], &["--method", "microtrips", "--candidates", "50"]].concat());
+    assert_eq!(v["method"], "random");
+    let out = run(&[&base[..], &["--method", "markov", "--order", "4"]].concat());
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("order is 4; expected 1 to 3"), "{err}");
+}
+
 /// `--offer`: a population's own trace, offered, is assessed with the candidates; offered alone
 /// (no candidates) against itself it scores 0.
 #[test]
