@@ -263,7 +263,9 @@ pub struct BuildResult {
     pub assessment: Assessment,
     /// The best candidates, best first.
     pub ranked: Vec<Ranked>,
-    /// Every micro-trip of the population, with its group.
+    /// Every micro-trip of the population, with its group; then the snippets (see
+    /// [`BuildOptions::snippets`]), each with its piece's trace, index, samples and times, and
+    /// the duration, distance and sums of the piece with its ramps.
     pub microtrips: Vec<MicroTrip>,
     /// The speed groups.
     pub groups: Groups,
@@ -566,6 +568,8 @@ struct Setup {
     all: Vec<Cycle>,
     /// Notes on the snippets made.
     snippet_notes: Vec<String>,
+    /// For each ramped snippet in `all` after the population, the trace of its piece.
+    snippet_of: Vec<usize>,
 }
 
 impl Setup {
@@ -577,6 +581,7 @@ impl Setup {
         let groups = Groups::assign(&mut trips, &opts.grouping)?;
         let mut all = population.to_vec();
         let mut snippet_notes = Vec::new();
+        let mut snippet_of = Vec::new();
         if opts.snippets && opts.method != Method::Markov {
             let made = crate::snippet::snippets(population, &trips, &pop_stats, &opts.stats)?;
             if !made.is_empty() {
@@ -590,6 +595,7 @@ impl Setup {
             }
             for s in made {
                 let mut m = s.trip;
+                snippet_of.push(m.trace);
                 m.trace = all.len();
                 m.group = group_of(&groups, m.avg_speed_mps);
                 trips.push(m);
@@ -618,6 +624,7 @@ impl Setup {
             usable_s,
             all,
             snippet_notes,
+            snippet_of,
         })
     }
 }
@@ -780,7 +787,7 @@ fn build_with(
         chosen,
         assessment,
         ranked: out_ranked,
-        microtrips: st.trips,
+        microtrips: as_logged(st.trips, population.len(), &st.snippet_of),
         groups: st.groups,
         candidates_generated: generated,
         candidates_rejected: rejected,
@@ -789,6 +796,36 @@ fn build_with(
         notes,
         warnings,
     })
+}
+
+/// The micro-trips as the result lists them: each snippet (`trace ≥ n_traces`, pointing into
+/// the ramped pieces during the build) takes its piece's trace, samples and times, so that it
+/// refers to the logged trace like every other; its duration, distance and sums keep the ramps.
+/// `snippet_of[j]` is the trace of the piece that ramped cycle `n_traces + j` comes from.
+fn as_logged(mut trips: Vec<MicroTrip>, n_traces: usize, snippet_of: &[usize]) -> Vec<MicroTrip> {
+    let logged: std::collections::HashMap<(usize, usize), (usize, usize, f64, f64)> = trips
+        .iter()
+        .filter(|m| m.trace < n_traces)
+        .map(|m| {
+            (
+                (m.trace, m.index),
+                (m.first_sample, m.last_sample, m.start_s, m.end_s),
+            )
+        })
+        .collect();
+    for m in trips.iter_mut().filter(|m| m.trace >= n_traces) {
+        let Some(&trace) = snippet_of.get(m.trace - n_traces) else {
+            continue;
+        };
+        if let Some(&(first, last, start_s, end_s)) = logged.get(&(trace, m.index)) {
+            m.trace = trace;
+            m.first_sample = first;
+            m.last_sample = last;
+            m.start_s = start_s;
+            m.end_s = end_s;
+        }
+    }
+    trips
 }
 
 /// A note for each trace with micro-trips that cannot be drawn, and why.
