@@ -97,7 +97,7 @@ pub struct BuildOptions {
     /// Number of k-means clusters for [`Method::Cluster`]; `None`: the number of speed groups.
     pub clusters: Option<usize>,
     /// Make a micro-trip that starts or ends moving at a trace end usable by ramping that end
-    /// to rest ([`crate::snippet`]).
+    /// to rest ([`crate::snippet`]); off by default.
     pub snippets: bool,
     /// Whole cycles assessed and ranked alongside the generated candidates.
     pub offered: Vec<Cycle>,
@@ -194,7 +194,7 @@ impl Default for BuildOptions {
             evaluations: 20_000,
             starts: 8,
             clusters: None,
-            snippets: true,
+            snippets: false,
             offered: Vec::new(),
             gates: Gates::default(),
         }
@@ -589,7 +589,7 @@ impl Setup {
                 snippet_notes.push(format!(
                     "{} micro-trip(s) at trace ends that start or end moving made usable as \
                      snippets, ramped to rest at the population's mean acceleration and \
-                     deceleration ({ramp_s:.0} s of ramps in all; --no-snippets leaves them out)",
+                     deceleration ({ramp_s:.0} s of ramps in all)",
                     made.len()
                 ));
             }
@@ -1720,10 +1720,7 @@ mod tests {
             (0..60).map(|i| 10.0 + f64::from(i % 7)).collect(),
         )
         .unwrap();
-        let plain = BuildOptions {
-            snippets: false,
-            ..BuildOptions::default()
-        };
+        let plain = BuildOptions::default();
         let m = build(std::slice::from_ref(&cruise), &plain)
             .unwrap_err()
             .to_string();
@@ -1734,6 +1731,7 @@ mod tests {
             std::slice::from_ref(&cruise),
             &BuildOptions {
                 candidates: 10,
+                snippets: true,
                 ..BuildOptions::default()
             },
         )

@@ -9,8 +9,7 @@
 //! population's average acceleration; a piece that ends moving at `v₁` gets a straight ramp to
 //! 0 at the population's average deceleration. Ramps are sampled every second and end exactly
 //! at rest. The population's statistics are those of the traces as logged; only the candidate
-//! pieces carry the ramps. `--no-snippets` (`BuildOptions::snippets = false`) leaves such pieces
-//! out as before.
+//! pieces carry the ramps. Off by default; `--snippets` (`BuildOptions::snippets`) turns it on.
 
 use crate::microtrip::MicroTrip;
 use crate::stats::{CycleStats, Param, StatsOptions, Sums, Thresholds};

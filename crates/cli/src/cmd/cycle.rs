@@ -243,10 +243,10 @@ pub struct BuildArgs {
     /// cluster: number of k-means clusters (default: the number of speed groups).
     #[arg(long, value_name = "K")]
     clusters: Option<usize>,
-    /// Leave out micro-trips at trace ends that start or end moving (by default they are
-    /// ramped to rest and drawn as snippets).
+    /// Draw the micro-trips at trace ends that start or end moving as snippets, ramped to rest
+    /// (by default they are left out).
     #[arg(long)]
-    no_snippets: bool,
+    snippets: bool,
     /// Markov: order of the chain (a state is the last N speed × acceleration bins).
     #[arg(long, value_name = "N", default_value_t = MarkovOptions::default().order)]
     order: usize,
@@ -604,7 +604,7 @@ fn run_build(a: BuildArgs) -> anyhow::Result<()> {
         evaluations: a.evaluations,
         starts: a.starts,
         clusters: a.clusters,
-        snippets: !a.no_snippets,
+        snippets: a.snippets,
         offered,
         gates: Gates {
             min_group_share_pct: a.min_group_share_pct,
