@@ -36,11 +36,34 @@ use crate::{Cycle, CycleError};
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum Method {
-    /// Micro-trips drawn from the speed groups in proportion (the study's method).
+    /// Micro-trips drawn at random from the speed groups in proportion (the study's method);
+    /// `microtrips` is accepted as its old name.
     #[default]
-    Microtrips,
+    #[serde(alias = "microtrips")]
+    Random,
+    /// Local search: the best random candidates improved by swapping, adding and removing
+    /// micro-trips, first improvement first ([`crate::local`]).
+    Local,
+    /// Simulated annealing over the same moves as [`Method::Local`] ([`crate::local`]).
+    Anneal,
+    /// Random draws from k-means clusters of the micro-trips' statistics in proportion to the
+    /// clusters' time ([`crate::cluster`]).
+    Cluster,
     /// A Markov chain over speed × acceleration states learnt from the population.
     Markov,
+}
+
+impl Method {
+    /// The name on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Random => "random",
+            Method::Local => "local",
+            Method::Anneal => "anneal",
+            Method::Cluster => "cluster",
+            Method::Markov => "markov",
+        }
+    }
 }
 
 /// Everything [`build`] needs besides the population.
@@ -66,6 +89,17 @@ pub struct BuildOptions {
     pub method: Method,
     /// Markov-chain settings (for [`Method::Markov`]).
     pub markov: MarkovOptions,
+    /// Moves evaluated by [`Method::Local`] and [`Method::Anneal`] after the random draws,
+    /// all starts together.
+    pub evaluations: usize,
+    /// Number of the best random candidates that [`Method::Local`] and [`Method::Anneal`]
+    /// start from.
+    pub starts: usize,
+    /// Number of k-means clusters for [`Method::Cluster`]; `None`: the number of speed groups.
+    pub clusters: Option<usize>,
+    /// Make a micro-trip that starts or ends moving at a trace end usable by ramping that end
+    /// to rest ([`crate::snippet`]); off by default.
+    pub snippets: bool,
     /// Whole cycles assessed and ranked alongside the generated candidates.
     pub offered: Vec<Cycle>,
     /// When the chosen cycle is flagged as not representing the population.
@@ -162,8 +196,12 @@ impl Default for BuildOptions {
             candidates: 20_000,
             seed: 1,
             top: 10,
-            method: Method::Microtrips,
+            method: Method::Random,
             markov: MarkovOptions::default(),
+            evaluations: 20_000,
+            starts: 8,
+            clusters: None,
+            snippets: false,
             offered: Vec::new(),
             gates: Gates::default(),
             external: None,
@@ -238,7 +276,9 @@ pub struct BuildResult {
     pub assessment: Assessment,
     /// The best candidates, best first.
     pub ranked: Vec<Ranked>,
-    /// Every micro-trip of the population, with its group.
+    /// Every micro-trip of the population, with its group; then the snippets (see
+    /// [`BuildOptions::snippets`]), each with its piece's trace, index, samples and times, and
+    /// the duration, distance and sums of the piece with its ramps.
     pub microtrips: Vec<MicroTrip>,
     /// The speed groups.
     pub groups: Groups,
@@ -246,6 +286,8 @@ pub struct BuildResult {
     pub candidates_generated: usize,
     /// Of those, the ones that missed the target duration's tolerance.
     pub candidates_rejected: usize,
+    /// Moves evaluated after the random draws ([`Method::Local`], [`Method::Anneal`]).
+    pub evaluations: usize,
     /// The Markov chain, for [`Method::Markov`].
     pub markov: Option<MarkovInfo>,
     /// Things the user should know (unusable traces, empty groups).
@@ -291,18 +333,22 @@ pub fn checkpoints(n: usize) -> Vec<usize> {
 }
 
 /// The micro-trip pool: usable micro-trips per group, their sums and sparse SAFD.
-struct Pool {
+pub(crate) struct Pool {
     /// Each micro-trip's sums, packed for the inner loop.
     sums: Vec<Sums>,
-    by_group: Vec<Vec<u32>>,
-    share: Vec<f64>,
-    dur: Vec<f64>,
+    /// Drawable micro-trips per group (speed group, or cluster for [`Method::Cluster`]).
+    pub(crate) by_group: Vec<Vec<u32>>,
+    /// Each group's share of the target.
+    pub(crate) share: Vec<f64>,
+    /// Each micro-trip's duration, s.
+    pub(crate) dur: Vec<f64>,
     safd_off: Vec<u32>,
     safd_bin: Vec<u32>,
     safd_sec: Vec<f64>,
     target: f64,
-    lo: f64,
-    hi: f64,
+    /// Shortest and longest accepted candidate, s.
+    pub(crate) lo: f64,
+    pub(crate) hi: f64,
 }
 
 /// Per-worker buffers, reused from candidate to candidate.
@@ -316,7 +362,7 @@ pub(crate) struct Scratch {
 }
 
 impl Pool {
-    fn scratch(&self, bins: usize) -> Scratch {
+    pub(crate) fn scratch(&self, bins: usize) -> Scratch {
         Scratch {
             perm: self.by_group.clone(),
             used: vec![0; self.by_group.len()],
@@ -367,6 +413,13 @@ impl Pool {
         }
         sc.used.iter_mut().for_each(|x| *x = 0);
         total >= self.lo && total <= self.hi
+    }
+
+    /// The score of the micro-trips `set` (any order), using `sc`'s buffers.
+    pub(crate) fn score_set(&self, scorer: &Scorer, set: &[u32], sc: &mut Scratch) -> f64 {
+        sc.chosen.clear();
+        sc.chosen.extend_from_slice(set);
+        self.score(scorer, sc)
     }
 
     fn score(&self, scorer: &Scorer, sc: &mut Scratch) -> f64 {
@@ -496,7 +549,11 @@ fn rerank_n(opts: &BuildOptions) -> usize {
 /// How many of the best candidates a search keeps: room for candidates that repeat another's
 /// micro-trips in another order (dropped when the best are joined).
 fn search_keep(opts: &BuildOptions) -> usize {
-    rerank_n(opts) * 4
+    let starts = match opts.method {
+        Method::Local | Method::Anneal => opts.starts,
+        _ => 0,
+    };
+    rerank_n(opts).max(starts) * 4
 }
 
 /// [`search`] over the candidate indices in `range` only.
@@ -590,7 +647,25 @@ fn check_options(o: &BuildOptions) -> Result<(), CycleError> {
     if o.weights.is_empty() {
         return bad("every weight is 0: nothing to assess candidates by".into());
     }
+    if matches!(o.method, Method::Local | Method::Anneal) && o.starts == 0 {
+        return bad(format!(
+            "{} search needs to start from at least one random candidate (starts is 0)",
+            o.method.name()
+        ));
+    }
+    if o.clusters == Some(0) {
+        return bad("the number of clusters is 0; expected at least 1".into());
+    }
     Ok(())
+}
+
+/// The speed group a micro-trip of average speed `v_mps` falls in, by the groups' edges (as
+/// [`Groups::assign`] puts it).
+fn group_of(groups: &Groups, v_mps: f64) -> usize {
+    let n = groups.groups.len();
+    let inner = groups.edges_kmh.get(1..n).unwrap_or(&[]);
+    let v = v_mps * crate::KMH_PER_MPS;
+    inner.iter().take_while(|&&e| v >= e).count()
 }
 
 /// What `build` and `search_only` both start from: the population's statistics, its
@@ -605,6 +680,13 @@ struct Setup {
     hi: f64,
     /// Total duration of the usable micro-trips, s.
     usable_s: f64,
+    /// The population followed by the ramped snippets (see [`crate::snippet`]), which the
+    /// snippet micro-trips' `trace` indices point into.
+    all: Vec<Cycle>,
+    /// Notes on the snippets made.
+    snippet_notes: Vec<String>,
+    /// For each ramped snippet in `all` after the population, the trace of its piece.
+    snippet_of: Vec<usize>,
 }
 
 impl Setup {
@@ -614,6 +696,29 @@ impl Setup {
         let pop_stats = population_stats(population, &opts.stats)?;
         let mut trips = split_population(population, &th)?;
         let groups = Groups::assign(&mut trips, &opts.grouping)?;
+        let mut all = population.to_vec();
+        let mut snippet_notes = Vec::new();
+        let mut snippet_of = Vec::new();
+        if opts.snippets && opts.method != Method::Markov {
+            let made = crate::snippet::snippets(population, &trips, &pop_stats, &opts.stats)?;
+            if !made.is_empty() {
+                let ramp_s: f64 = made.iter().map(|s| s.ramp_s).sum();
+                snippet_notes.push(format!(
+                    "{} micro-trip(s) at trace ends that start or end moving made usable as \
+                     snippets, ramped to rest at the population's mean acceleration and \
+                     deceleration ({ramp_s:.0} s of ramps in all)",
+                    made.len()
+                ));
+            }
+            for s in made {
+                let mut m = s.trip;
+                snippet_of.push(m.trace);
+                m.trace = all.len();
+                m.group = group_of(&groups, m.avg_speed_mps);
+                trips.push(m);
+                all.push(s.cycle);
+            }
+        }
         let usable_s: f64 = trips
             .iter()
             .filter(|m| m.usable())
@@ -634,6 +739,9 @@ impl Setup {
             lo: target * (1.0 - opts.tolerance),
             hi: target * (1.0 + opts.tolerance),
             usable_s,
+            all,
+            snippet_notes,
+            snippet_of,
         })
     }
 }
@@ -665,18 +773,11 @@ fn build_with(
     given: Option<(Searched, Vec<Checkpoint>)>,
     done: &AtomicUsize,
 ) -> Result<BuildResult, CycleError> {
-    let Setup {
-        th,
-        pop_stats,
-        trips,
-        groups,
-        target,
-        lo,
-        hi,
-        usable_s,
-    } = Setup::new(population, opts)?;
-    let mut notes = usable_notes(population, &trips, &th);
-    let scorer = Scorer::new(&pop_stats, &opts.weights);
+    let st = Setup::new(population, opts)?;
+    let (th, target, lo, hi, usable_s) = (st.th, st.target, st.lo, st.hi, st.usable_s);
+    let mut notes = usable_notes(population, &st.trips, &th);
+    notes.extend(st.snippet_notes.iter().cloned());
+    let scorer = Scorer::new(&st.pop_stats, &opts.weights);
     let weights = &opts.weights;
 
     let mut ranked: Vec<(Ranked, Option<Cycle>)> = Vec::new();
@@ -684,19 +785,18 @@ fn build_with(
     let mut rejected = 0;
     let mut markov_info = None;
     let mut convergence = Vec::new();
+    let mut evaluations = 0;
     if opts.candidates > 0 {
         match opts.method {
-            Method::Microtrips => {
-                let pool = make_pool(
-                    &trips, &groups, population, opts, target, lo, hi, &mut notes,
-                )?;
+            Method::Random | Method::Local | Method::Anneal | Method::Cluster => {
+                let bins = opts.stats.safd.grid().len();
+                let pool = pool_for(&st, population.len(), opts, &mut notes)?;
                 let found = match given {
                     Some((f, log)) => {
                         convergence = log;
                         f
                     }
                     None => {
-                        let bins = opts.stats.safd.grid().len();
                         let (f, log) =
                             search_logged(&pool, &scorer, bins, opts, 0..opts.candidates, done);
                         convergence = log;
@@ -705,7 +805,16 @@ fn build_with(
                 };
                 generated = opts.candidates;
                 rejected = found.rejected;
-                ranked = joined_candidates(&pool, &found, &trips, population, opts)?;
+                let mut sets = redraw(&pool, &found, opts);
+                if matches!(opts.method, Method::Local | Method::Anneal) {
+                    let anneal = opts.method == Method::Anneal;
+                    let (better, used) =
+                        crate::local::improve(&pool, &scorer, bins, &sets, opts, anneal);
+                    sets = better;
+                    evaluations = used;
+                    done.fetch_add(used, Ordering::Relaxed);
+                }
+                ranked = join_sets(&sets, &st.trips, &st.all, opts)?;
             }
             Method::Markov => {
                 let walks = crate::markov::WalkSearch {
@@ -759,7 +868,7 @@ fn build_with(
     }
     if ranked.is_empty() {
         return Err(CycleError::Degenerate {
-            origin: pop_stats.name.clone(),
+            origin: st.pop_stats.name.clone(),
             message: format!(
                 "none of the {generated} candidates came within ±{:.0} % of the target {target:.0} s; \
                  the micro-trips are long against the target: widen the tolerance, change the \
@@ -773,8 +882,8 @@ fn build_with(
         None => None,
     };
     let (out_ranked, (mut cycle, chosen, assessment), chosen_term) =
-        rerank(ranked, &pop_stats, external, opts)?;
-    cycle.name = format!("built from {}", pop_stats.name);
+        rerank(ranked, &st.pop_stats, external, opts)?;
+    cycle.name = format!("built from {}", st.pop_stats.name);
     let mut warnings = Vec::new();
     if opts.duration_s.is_none() && usable_s < DEFAULT_TARGET_RANGE_S.0 {
         warnings.push(Warning {
@@ -794,8 +903,8 @@ fn build_with(
     warnings.extend(gate_warnings(
         &cycle,
         chosen_trips,
-        &trips,
-        &groups,
+        &st.trips,
+        &st.groups,
         &assessment,
         weights,
         opts,
@@ -807,20 +916,51 @@ fn build_with(
         target_duration_s: target,
         tolerance: opts.tolerance,
         weights: weights.clone(),
-        population: pop_stats,
+        population: st.pop_stats,
         chosen,
         assessment,
         ranked: out_ranked,
-        microtrips: trips,
-        groups,
+        microtrips: as_logged(st.trips, population.len(), &st.snippet_of),
+        groups: st.groups,
         candidates_generated: generated,
         candidates_rejected: rejected,
+        evaluations,
         markov: markov_info,
         notes,
         warnings,
         external: chosen_term,
         convergence,
     })
+}
+
+/// The micro-trips as the result lists them: each snippet (`trace ≥ n_traces`, pointing into
+/// the ramped pieces during the build) takes its piece's trace, samples and times, so that it
+/// refers to the logged trace like every other; its duration, distance and sums keep the ramps.
+/// `snippet_of[j]` is the trace of the piece that ramped cycle `n_traces + j` comes from.
+fn as_logged(mut trips: Vec<MicroTrip>, n_traces: usize, snippet_of: &[usize]) -> Vec<MicroTrip> {
+    let logged: std::collections::HashMap<(usize, usize), (usize, usize, f64, f64)> = trips
+        .iter()
+        .filter(|m| m.trace < n_traces)
+        .map(|m| {
+            (
+                (m.trace, m.index),
+                (m.first_sample, m.last_sample, m.start_s, m.end_s),
+            )
+        })
+        .collect();
+    for m in trips.iter_mut().filter(|m| m.trace >= n_traces) {
+        let Some(&trace) = snippet_of.get(m.trace - n_traces) else {
+            continue;
+        };
+        if let Some(&(first, last, start_s, end_s)) = logged.get(&(trace, m.index)) {
+            m.trace = trace;
+            m.first_sample = first;
+            m.last_sample = last;
+            m.start_s = start_s;
+            m.end_s = end_s;
+        }
+    }
+    trips
 }
 
 /// A note for each trace with micro-trips that cannot be drawn, and why.
@@ -850,21 +990,32 @@ fn usable_notes(population: &[Cycle], trips: &[MicroTrip], th: &Thresholds) -> V
     notes
 }
 
-/// The best distinct micro-trip sets of a search, each redrawn from its stream and joined in a
+/// A candidate's micro-trips in the order they are joined, with its search score and index.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Set {
+    pub(crate) score: f64,
+    pub(crate) index: u64,
+    pub(crate) order: Vec<u32>,
+}
+
+/// How many distinct sets are redrawn from a search: the ranked ones, and for the local
+/// methods their starts.
+fn redraw_limit(opts: &BuildOptions) -> usize {
+    match opts.method {
+        Method::Local | Method::Anneal => rerank_n(opts).max(opts.starts),
+        _ => rerank_n(opts),
+    }
+}
+
+/// The best distinct micro-trip sets of a search, each redrawn from its stream and put in a
 /// random order drawn from the same stream.
-fn joined_candidates(
-    pool: &Pool,
-    found: &Searched,
-    trips: &[MicroTrip],
-    population: &[Cycle],
-    opts: &BuildOptions,
-) -> Result<Vec<(Ranked, Option<Cycle>)>, CycleError> {
+fn redraw(pool: &Pool, found: &Searched, opts: &BuildOptions) -> Vec<Set> {
     let base = ChaCha8Rng::seed_from_u64(opts.seed);
     let mut sc = pool.scratch(opts.stats.safd.grid().len());
     let mut seen = std::collections::HashSet::new();
-    let mut ranked = Vec::new();
-    for &(search_score, index) in &found.top.items {
-        if seen.len() == rerank_n(opts) {
+    let mut out = Vec::new();
+    for &(score, index) in &found.top.items {
+        if seen.len() == redraw_limit(opts) {
             break;
         }
         let mut rng = stream(&base, index);
@@ -880,21 +1031,39 @@ fn joined_candidates(
             let j = rng.gen_range(0..=i);
             order.swap(i, j);
         }
-        let refs: Vec<&MicroTrip> = order.iter().map(|&t| &trips[t as usize]).collect();
-        let name = format!("candidate {index} (seed {})", opts.seed);
-        let mut cyc = join(name, population, &refs)?;
+        out.push(Set {
+            score,
+            index,
+            order,
+        });
+    }
+    out
+}
+
+/// The sets joined into cycles, as many as are re-ranked.
+fn join_sets(
+    sets: &[Set],
+    trips: &[MicroTrip],
+    all: &[Cycle],
+    opts: &BuildOptions,
+) -> Result<Vec<(Ranked, Option<Cycle>)>, CycleError> {
+    let mut ranked = Vec::new();
+    for s in sets.iter().take(rerank_n(opts)) {
+        let refs: Vec<&MicroTrip> = s.order.iter().map(|&t| &trips[t as usize]).collect();
+        let name = format!("candidate {} (seed {})", s.index, opts.seed);
+        let mut cyc = join(name, all, &refs)?;
         // A built cycle starts at t = 0 whichever micro-trip comes first.
         let t0 = cyc.time_s[0];
         cyc.time_s.iter_mut().for_each(|t| *t -= t0);
         ranked.push((
             Ranked {
                 rank: 0,
-                source: Source::Generated { index },
-                search_score,
+                source: Source::Generated { index: s.index },
+                search_score: s.score,
                 score: f64::NAN,
                 duration_s: cyc.duration_s(),
                 distance_m: cyc.distance_m(),
-                microtrips: order.iter().map(|&t| t as usize).collect(),
+                microtrips: s.order.iter().map(|&t| t as usize).collect(),
                 external: None,
             },
             Some(cyc),
@@ -1043,11 +1212,32 @@ fn gate_warnings(
     out
 }
 
+/// The pool of `make_pool` for the setup's target, regrouped into clusters for
+/// [`Method::Cluster`].
+fn pool_for(
+    st: &Setup,
+    n_traces: usize,
+    opts: &BuildOptions,
+    notes: &mut Vec<String>,
+) -> Result<Pool, CycleError> {
+    let mut pool = make_pool(
+        &st.trips, &st.groups, &st.all, n_traces, opts, st.target, st.lo, st.hi, notes,
+    )?;
+    if opts.method == Method::Cluster {
+        let k = opts.clusters.unwrap_or(st.groups.groups.len());
+        notes.push(crate::cluster::regroup(
+            &mut pool, &st.trips, n_traces, k, opts.seed,
+        )?);
+    }
+    Ok(pool)
+}
+
 #[allow(clippy::too_many_arguments)]
 fn make_pool(
     trips: &[MicroTrip],
     groups: &Groups,
     population: &[Cycle],
+    n_traces: usize,
     opts: &BuildOptions,
     target: f64,
     lo: f64,
@@ -1081,7 +1271,7 @@ fn make_pool(
         .flatten()
         .map(|&k| trips[k as usize].duration_s)
         .sum();
-    let origin = format!("population ({} traces)", population.len());
+    let origin = format!("population ({n_traces} traces)");
     if usable_time <= 0.0 {
         return Err(CycleError::Degenerate {
             origin,
@@ -1178,9 +1368,7 @@ fn make_pool(
 pub fn search_only(population: &[Cycle], opts: &BuildOptions) -> Result<(usize, f64), CycleError> {
     let st = Setup::new(population, opts)?;
     let mut notes = Vec::new();
-    let pool = make_pool(
-        &st.trips, &st.groups, population, opts, st.target, st.lo, st.hi, &mut notes,
-    )?;
+    let pool = pool_for(&st, population.len(), opts, &mut notes)?;
     let scorer = Scorer::new(&st.pop_stats, &opts.weights);
     let found = search(
         &pool,
@@ -1256,7 +1444,7 @@ pub fn search_range(
     start: usize,
     end: usize,
 ) -> Result<SearchPart, CycleError> {
-    if opts.method != Method::Microtrips {
+    if opts.method == Method::Markov {
         return Err(CycleError::Options {
             message: "only the micro-trip method's search can be split into ranges".into(),
         });
@@ -1271,9 +1459,7 @@ pub fn search_range(
     }
     let st = Setup::new(population, opts)?;
     let mut notes = Vec::new();
-    let pool = make_pool(
-        &st.trips, &st.groups, population, opts, st.target, st.lo, st.hi, &mut notes,
-    )?;
+    let pool = pool_for(&st, population.len(), opts, &mut notes)?;
     let scorer = Scorer::new(&st.pop_stats, &opts.weights);
     let (found, convergence) = search_logged(
         &pool,
@@ -1301,7 +1487,7 @@ pub fn build_searched(
     opts: &BuildOptions,
     part: &SearchPart,
 ) -> Result<BuildResult, CycleError> {
-    if opts.method != Method::Microtrips {
+    if opts.method == Method::Markov {
         return Err(CycleError::Options {
             message: "only the micro-trip method's search can be split into ranges".into(),
         });
@@ -1703,8 +1889,30 @@ mod tests {
             (0..60).map(|i| 10.0 + f64::from(i % 7)).collect(),
         )
         .unwrap();
-        let m = build(&[cruise], &o).unwrap_err().to_string();
+        let plain = BuildOptions::default();
+        let m = build(std::slice::from_ref(&cruise), &plain)
+            .unwrap_err()
+            .to_string();
         assert!(m.contains("no micro-trip starts and ends at rest"), "{m}");
+        // With snippets the cruise, ramped at both ends, is the cycle: it starts and ends at
+        // rest and holds every logged sample.
+        let r = build(
+            std::slice::from_ref(&cruise),
+            &BuildOptions {
+                candidates: 10,
+                snippets: true,
+                ..BuildOptions::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(r.cycle.speed_mps[0], 0.0);
+        assert_eq!(*r.cycle.speed_mps.last().unwrap(), 0.0);
+        assert!(r.cycle.len() > cruise.len());
+        assert!(
+            r.notes.iter().any(|n| n.contains("snippets")),
+            "{:?}",
+            r.notes
+        );
         let k = Cycle::load("kathmandu").unwrap();
         let long = BuildOptions {
             duration_s: Some(3600.0),
