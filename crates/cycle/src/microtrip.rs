@@ -497,4 +497,169 @@ mod tests {
         assert_eq!(j.speed_mps, c.speed_mps);
         assert_eq!(j.time_s, c.time_s);
     }
+
+    /// Trips of one shape each, 1 Hz: 0, v, v, 0 km/h, so the average speed is
+    /// v·(0.5 + 1 + 0.5)/3 = 2v/3; all start and end at rest and last 3 s.
+    fn shaped(peaks_kmh: &[f64]) -> Vec<MicroTrip> {
+        peaks_kmh
+            .iter()
+            .flat_map(|&v| {
+                let c = kmh("g", &[0., 1., 2., 3.], &[0., v, v, 0.]);
+                split_microtrips(&c, 0, &Thresholds::default()).unwrap()
+            })
+            .collect()
+    }
+
+    fn groups_of(trips: &[MicroTrip]) -> Vec<usize> {
+        trips.iter().map(|m| m.group).collect()
+    }
+
+    #[test]
+    fn fixed_groups_report_their_edges_counts_and_time() {
+        // Average speeds 6, 12, 18, 60 km/h; three groups of width (60 − 6)/3 = 18 km/h.
+        let mut trips = shaped(&[9.0, 18.0, 27.0, 90.0]);
+        let g = Groups::assign(&mut trips, &Grouping::Fixed { groups: 3 }).unwrap();
+        let want = [6.0, 24.0, 42.0, 60.0];
+        assert_eq!(g.edges_kmh.len(), want.len());
+        for (e, w) in g.edges_kmh.iter().zip(want) {
+            assert!((e - w).abs() < 1e-9, "{:?}", g.edges_kmh);
+        }
+        // Three trips of 3 s in group 0, none in 1, one in 2; 12 s in all.
+        let counts: Vec<_> = g
+            .groups
+            .iter()
+            .map(|i| (i.microtrips, i.usable, i.duration_s))
+            .collect();
+        assert_eq!(counts, vec![(3, 3, 9.0), (0, 0, 0.0), (1, 1, 3.0)]);
+        assert!((g.groups[2].time_pct - 25.0).abs() < 1e-12);
+        assert!((g.groups[2].lo_kmh - 42.0).abs() < 1e-9);
+        assert!((g.groups[2].hi_kmh - 60.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn given_edges_in_kmh_make_the_groups() {
+        // Speeds 6, 12, 18, 60 km/h against inner edges 10 and 20 km/h: groups 0, 1, 1, 2, the
+        // outer edges the population's range.
+        let mut trips = shaped(&[9.0, 18.0, 27.0, 90.0]);
+        let how = Grouping::Edges {
+            edges_kmh: vec![10.0, 20.0],
+        };
+        let g = Groups::assign(&mut trips, &how).unwrap();
+        assert_eq!(groups_of(&trips), [0, 1, 1, 2]);
+        assert!((g.edges_kmh[0] - 6.0).abs() < 1e-9 && (g.edges_kmh[3] - 60.0).abs() < 1e-9);
+        assert_eq!(&g.edges_kmh[1..3], &[10.0, 20.0]);
+        // Edges beyond the range widen it: 5 and 100 km/h hold every trip in the middle group.
+        let how = Grouping::Edges {
+            edges_kmh: vec![5.0, 100.0],
+        };
+        let g = Groups::assign(&mut trips, &how).unwrap();
+        assert_eq!(g.edges_kmh, vec![5.0, 5.0, 100.0, 100.0]);
+        assert_eq!(groups_of(&trips), [1, 1, 1, 1]);
+    }
+
+    #[test]
+    fn quantile_edges_are_the_sorted_speeds_at_k_n_over_groups() {
+        // Six speeds 6, 12, 18, 24, 30, 60 km/h in four groups: inner edges at sorted indices
+        // ⌊k·6/4⌋ = 1, 3, 4, i.e. 12, 24, 30 km/h; a speed equal to an edge goes up.
+        let mut trips = shaped(&[9.0, 18.0, 27.0, 36.0, 45.0, 90.0]);
+        let g = Groups::assign(&mut trips, &Grouping::Quantiles { groups: 4 }).unwrap();
+        assert_eq!(groups_of(&trips), [0, 1, 1, 2, 3, 3]);
+        assert_eq!(g.edges_kmh[1], trips[1].avg_speed_mps * KMH_PER_MPS);
+        assert_eq!(g.edges_kmh[3], trips[4].avg_speed_mps * KMH_PER_MPS);
+    }
+
+    #[test]
+    fn bad_groupings_are_errors() {
+        let mut trips = shaped(&[9.0, 18.0]);
+        for how in [
+            Grouping::Fixed { groups: 0 },
+            Grouping::Quantiles { groups: 0 },
+            Grouping::Edges {
+                edges_kmh: vec![20.0, 10.0],
+            },
+            Grouping::Edges {
+                edges_kmh: vec![10.0, f64::NAN],
+            },
+        ] {
+            assert!(Groups::assign(&mut trips, &how).is_err(), "{how:?}");
+        }
+        assert!(Groups::assign(&mut [], &Grouping::default()).is_err());
+    }
+
+    #[test]
+    fn each_microtrip_counts_the_stop_it_closes() {
+        // The trace of `a_stop_and_a_trailing_idle_make_two_microtrips`: stops start at samples
+        // 6 and 13; the first micro-trip (0–6) closes the first, the second (6–15) the trailing one.
+        let v = [
+            0., 0., 0., 20., 30., 20., 0., 0., 0., 0., 10., 40., 10., 0., 0., 0.,
+        ];
+        let c = kmh("a", &ones(v.len()), &v);
+        let m = split_microtrips(&c, 3, &Thresholds::default()).unwrap();
+        let counts: Vec<_> = m
+            .iter()
+            .map(|m| (m.sums.stops, m.sums.microtrips))
+            .collect();
+        assert_eq!(counts, vec![(1.0, 1.0), (1.0, 1.0)]);
+        assert!(m.iter().all(|m| m.trace == 3 && m.trace_name == "a"));
+        // Its intervals 0–0, 0–0, 0–20, 20–30, 30–20, 20–0 km/h of 1 s: 0 + 0 + 10 + 25 + 25 + 10
+        // = 70 km/h·s over 6 s.
+        assert!((m[0].avg_speed_mps * KMH_PER_MPS - 70.0 / 6.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_sample_at_the_idle_speed_is_not_at_rest() {
+        // "Slower than the idle speed" is idle: starting at exactly 1 km/h is not at rest.
+        let v = [1., 20., 20., 1.];
+        let c = kmh("a", &ones(v.len()), &v);
+        let m = split_microtrips(&c, 0, &Thresholds::default()).unwrap();
+        assert!(!m[0].starts_at_rest && !m[0].ends_at_rest);
+        // Starting at rest but ending on the move is not usable either.
+        let v = [0., 0., 20., 30., 40.];
+        let c = kmh("a", &ones(v.len()), &v);
+        let m = split_microtrips(&c, 0, &Thresholds::default()).unwrap();
+        assert!(m[0].starts_at_rest && !m[0].ends_at_rest && !m[0].usable());
+    }
+
+    #[test]
+    fn safd_of_a_microtrip_by_hand() {
+        // The hand-computed trace of `stats::tests::hand_computed_trace` (m/s), one micro-trip
+        // ending in its trailing stop: the flat idle 6 s of 12 s sit in the idle bin (50 %),
+        // the 2 s at 4 m/s = 14.4 km/h in the 10–15 km/h, 0 m/s² bin (16.67 %).
+        let v = [0., 0., 0., 2., 4., 4., 4., 2., 0., 0., 0., 0., 0.];
+        let c = Cycle::new("h", ones(v.len()), v.to_vec()).unwrap();
+        let pop = [kmh("other", &[0., 1.], &[5., 5.]), c.clone()];
+        let m = split_microtrips(&c, 1, &Thresholds::default()).unwrap();
+        assert_eq!(m.len(), 1);
+        let refs: Vec<&MicroTrip> = m.iter().collect();
+        let bins = SafdBins::default();
+        let s = safd_of(&pop, &refs, &Thresholds::default(), bins);
+        let g = bins.grid();
+        assert!((s.time_pct[g.bin(0.0, 0.0)] - 50.0).abs() < 1e-12);
+        assert!((s.time_pct[g.bin(4.0, 0.0)] - 200.0 / 12.0).abs() < 1e-12);
+        assert!((s.time_pct.iter().sum::<f64>() - 100.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn joining_a_microtrip_outside_its_trace_is_an_error() {
+        let v = [0., 0., 0., 20., 30., 20., 0., 0., 0., 0.];
+        let c = kmh("a", &ones(v.len()), &v);
+        let pop = [c.clone()];
+        let m = split_microtrips(&c, 0, &Thresholds::default()).unwrap();
+        let mut past_end = m[0].clone();
+        past_end.last_sample = v.len();
+        let mut reversed = m[0].clone();
+        (reversed.first_sample, reversed.last_sample) = (5, 4);
+        let mut other_trace = m[0].clone();
+        other_trace.trace = 1;
+        for bad in [past_end, reversed, other_trace] {
+            assert!(join("j", &pop, &[&bad]).is_err(), "{bad:?}");
+        }
+        // The last sample itself is in range.
+        let mut to_end = m[0].clone();
+        to_end.last_sample = v.len() - 1;
+        assert_eq!(
+            join("j", &pop, &[&to_end]).unwrap().len(),
+            v.len() - m[0].first_sample
+        );
+    }
 }
