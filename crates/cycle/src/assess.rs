@@ -285,4 +285,66 @@ mod tests {
             (p_moving + c_moving) / (50.0 * 50.0 + p_moving) * 100.0,
         );
     }
+
+    #[test]
+    fn deviation_at_the_zero_population_limit() {
+        // |population| ≤ 10⁻¹² counts as 0: then a candidate within 10⁻¹² of 0 deviates by 0,
+        // any other by ±100 %.
+        assert_eq!(deviation_pct(0.0, 1e-12), 0.0);
+        assert_eq!(deviation_pct(5e-13, 0.0), 0.0);
+        assert_eq!(deviation_pct(1e-12, 0.0), 0.0);
+        assert_eq!(deviation_pct(-3.0, 0.0), -100.0);
+        // Just above the limit it is a plain ratio: (0 − 2·10⁻¹²)/2·10⁻¹² = −100 %.
+        assert_eq!(deviation_pct(0.0, 2e-12), -100.0);
+        // A negative population divides by its magnitude: (−1 + 2)/2 = +50 %.
+        assert_eq!(deviation_pct(-1.0, -2.0), 50.0);
+    }
+
+    #[test]
+    fn weights_none_default_and_active() {
+        let none = Weights::none();
+        assert!(none.is_empty());
+        assert_eq!(none.active().count(), 0);
+        assert!(Param::ALL.iter().all(|&p| none.get(p) == 0.0));
+        // The default: the eleven terms of `Weights::default`'s list at 1, the rest 0.
+        let d = Weights::default();
+        assert!(!d.is_empty());
+        assert_eq!(d.active().count(), 11);
+        assert_eq!(d.get(Param::Pke), 1.0);
+        assert_eq!(d.get(Param::CreepPct), 0.0);
+        let mut one = Weights::none();
+        one.set(Param::RmsAccel, 0.5).unwrap();
+        assert_eq!(one.active().collect::<Vec<_>>(), vec![Param::RmsAccel]);
+        assert!(!one.is_empty());
+        // Not finite or negative: refused, the weight unchanged.
+        for bad in [f64::NAN, f64::INFINITY, -0.5] {
+            assert!(one.set(Param::RmsAccel, bad).is_err());
+        }
+        assert_eq!(one.get(Param::RmsAccel), 0.5);
+    }
+
+    /// Steady 12.5 m/s against a steady 10 m/s population, 10 s each, three weighted rows.
+    #[test]
+    fn score_is_the_weighted_sum_of_the_rows() {
+        let o = StatsOptions::default();
+        let steady = |v: f64| {
+            let c = Cycle::new("s", vec![0.0, 10.0], vec![v, v]).unwrap();
+            stats(&c, &o).unwrap()
+        };
+        // 10 m/s = 36 km/h and 12.5 m/s = 45 km/h are in different 5 km/h bins, each holding
+        // 100 % of its cycle at 0 m/s²: SAFD difference (100² + 100²)/100² = 200 %.
+        let (pop, cand) = (steady(10.0), steady(12.5));
+        let mut w = Weights::none();
+        w.set(Param::AvgSpeed, 2.0).unwrap();
+        w.set(Param::MaxSpeed, 1.0).unwrap();
+        w.set(Param::Safd, 0.5).unwrap();
+        let a = assess(&cand, &pop, &w);
+        // Average and top speed +25 %: 2·25 + 1·25 + 0.5·200 = 175.
+        assert!((a.score - 175.0).abs() < 1e-9, "{}", a.score);
+        let row = |p: Param| a.rows.iter().find(|r| r.param == p).unwrap().clone();
+        assert!((row(Param::AvgSpeed).weighted_pct - 50.0).abs() < 1e-9);
+        assert_eq!(row(Param::Safd).candidate, 200.0);
+        assert_eq!(row(Param::Safd).population, 0.0);
+        assert_eq!(a.rows.len(), Param::ALL.len());
+    }
 }
