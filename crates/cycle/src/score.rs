@@ -213,9 +213,9 @@ mod tests {
         let mut acc = vec![10.0, 10.0, 0.0, 0.0];
         let mut touched = vec![0, 1];
         assert!(s.safd_part(20.0, &mut acc, &mut touched).abs() < 1e-12);
-        // No time at all: c = 0 everywhere, Σ(c − p)² = Σp², 100 % × 2.
+        // No time at all: c = 0 everywhere (touched bins too), Σ(c − p)² = Σp², 100 % × 2.
         let mut acc = vec![0.0; 4];
-        let part = s.safd_part(0.0, &mut acc, &mut Vec::new());
+        let part = s.safd_part(0.0, &mut acc, &mut vec![0, 1]);
         assert!((part - 200.0).abs() < 1e-9, "{part}");
         // safd_term from x = Σ(c − p)² = 0.25: 0.25 / 0.5 × 100 × 2 = 100.
         assert!(
