@@ -69,7 +69,18 @@ struct Table {
     n: usize,
     x: [f64; MAX_POINTS],
     y: [f64; MAX_POINTS],
+    /// For each of `BUCKETS` equal parts of [x₀, xₙ₋₁], the first point above the part's start
+    /// (within 1..n−1): where the segment search starts, so that a lookup costs a step or two
+    /// rather than a binary search (the forward model reads the motor's table twice a step).
+    first_above: [u8; BUCKETS],
+    /// `BUCKETS` / (xₙ₋₁ − x₀); 0 when the points are not strictly increasing (then the
+    /// lookup searches the whole table).
+    buckets_per_x: f64,
 }
+
+/// Parts of a table's span with a precomputed segment (FASTSim's motor grid, 0 to 1 in steps of
+/// 0.02 then 0.2, has at most one point in each of 64).
+const BUCKETS: usize = 64;
 
 impl Table {
     fn new(x: &[f64], y: &[f64]) -> Self {
@@ -77,10 +88,30 @@ impl Table {
             n: x.len().min(y.len()).min(MAX_POINTS),
             x: [0.0; MAX_POINTS],
             y: [0.0; MAX_POINTS],
+            first_above: [0; BUCKETS],
+            buckets_per_x: 0.0,
         };
         t.x[..t.n].copy_from_slice(&x[..t.n]);
         t.y[..t.n].copy_from_slice(&y[..t.n]);
+        let xs = &t.x[..t.n];
+        let increasing = xs.windows(2).all(|w| w[0] < w[1]);
+        if let (true, Some(&x0), Some(&xn)) = (t.n >= 2 && increasing, xs.first(), xs.last()) {
+            let width = (xn - x0) / BUCKETS as f64;
+            for (b, first) in t.first_above.iter_mut().enumerate() {
+                let start = x0 + b as f64 * width;
+                let i = xs.partition_point(|&p| p <= start).clamp(1, t.n - 1);
+                // n ≤ MAX_POINTS = 32, so i fits.
+                *first = u8::try_from(i).unwrap_or(u8::MAX);
+            }
+            t.buckets_per_x = BUCKETS as f64 / (xn - x0);
+        }
         t
+    }
+
+    /// The one value of a one-point table (held at every x).
+    #[inline]
+    fn constant(&self) -> Option<f64> {
+        (self.n == 1).then_some(self.y[0])
     }
 
     /// The value at `x`, held beyond the ends.
@@ -97,7 +128,7 @@ impl Table {
             return ys[self.n - 1];
         }
         // First point above x; 1 ≤ i < n because x0 < x < xn.
-        let i = xs.partition_point(|&p| p <= x);
+        let i = self.first_above_x(x);
         match interp {
             Interpolation::StepLower => ys[i - 1],
             Interpolation::Linear => {
@@ -105,6 +136,28 @@ impl Table {
                 ys[i - 1] + u * (ys[i] - ys[i - 1])
             }
         }
+    }
+
+    /// The index of the first point above `x`, for x₀ < x < xₙ₋₁: what `partition_point`
+    /// gives, found from x's bucket.
+    #[inline]
+    fn first_above_x(&self, x: f64) -> usize {
+        let xs = &self.x[..self.n];
+        if self.buckets_per_x <= 0.0 {
+            return xs.partition_point(|&p| p <= x);
+        }
+        // `as` saturates (x − x₀ > 0 here); a bucket start that rounds to the other side of
+        // a point only costs a step of the walks below, which end on the exact segment:
+        // x_{i−1} ≤ x < x_i.
+        let b = (((x - xs[0]) * self.buckets_per_x) as usize).min(BUCKETS - 1);
+        let mut i = usize::from(self.first_above[b]);
+        while i + 1 < self.n && xs[i] <= x {
+            i += 1;
+        }
+        while i > 1 && xs[i - 1] > x {
+            i -= 1;
+        }
+        i
     }
 }
 
@@ -209,7 +262,11 @@ impl EfficiencyBattery {
     /// One-way efficiency at terminal power `p_w`.
     #[inline]
     pub fn efficiency(&self, p_w: f64) -> f64 {
-        self.table.at(p_w / self.c1_w, Interpolation::Linear)
+        // A constant efficiency (FASTSim's `Constant`) needs no C-rate: no division.
+        match self.table.constant() {
+            Some(e) => e,
+            None => self.table.at(p_w / self.c1_w, Interpolation::Linear),
+        }
     }
 
     /// Chemical power for terminal power `p_w` (negative charges), W.

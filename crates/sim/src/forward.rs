@@ -286,6 +286,24 @@ struct Acc {
 
 const J_PER_KWH: f64 = 3.6e6;
 
+/// `*m = m.max(x)` for a running extreme that is never NaN: a NaN `x` leaves it, as with
+/// `f64::max`, but in one `maxsd` rather than `f64::max`'s NaN-checking sequence (a dozen
+/// extremes a step made that a tenth of the loop).
+#[inline(always)]
+fn raise(m: &mut f64, x: f64) {
+    if x > *m {
+        *m = x;
+    }
+}
+
+/// `*m = m.min(x)` for a running extreme that is never NaN (see [`raise`]).
+#[inline(always)]
+fn lower(m: &mut f64, x: f64) {
+    if x < *m {
+        *m = x;
+    }
+}
+
 /// A value counts as over a limit only beyond rounding (an enforced limit lands on it).
 const OVER: f64 = 1.0 + 1e-9;
 
@@ -405,6 +423,13 @@ struct Actuation {
     at_speed_limit: bool,
     at_adhesion_limit: bool,
     battery_limited: bool,
+}
+
+/// A motor loss and the torque and speed it is for (their bits: the same inputs exactly).
+#[derive(Clone, Copy)]
+struct LossAt {
+    at: (u64, u64),
+    loss_w: f64,
 }
 
 /// One step's outcome.
@@ -563,13 +588,19 @@ impl Powertrain {
         if EXT {
             a.at_adhesion_limit |= adhesion_bound && a.at_torque_limit;
         }
-        let (p_dis_max, p_chg_max) = self.battery_limit::<EXT>(&mut a, dt, &d);
+        let (p_dis_max, p_chg_max, asked) = self.battery_limit::<EXT>(&mut a, dt, &d);
         let rolling_n = self.brakes_step(&mut a, load.rolling_n, dt, &d);
 
         // Powers over the step.
         let v_avg = 0.5 * (speed + a.v_next);
         let p_mech = a.torque_nm * a.w_avg;
-        let mut loss = self.motor.loss_w_in::<EXT>(a.torque_nm, a.w_avg);
+        // The loss the battery check read, unless it or the brakes moved the torque or the
+        // speed since (a FASTSim motor's loss is a table lookup and three divisions).
+        let mut loss = if asked.at == (a.torque_nm.to_bits(), a.w_avg.to_bits()) {
+            asked.loss_w
+        } else {
+            self.motor.loss_w_in::<EXT>(a.torque_nm, a.w_avg)
+        };
         if standstill {
             loss += self.motor.standstill_loss_w() - self.motor.constant_w;
         }
@@ -666,17 +697,22 @@ impl Powertrain {
 
     /// Battery: its window and (when enforced) its current and power limits cut the traction
     /// torque, or move regeneration it cannot take to the friction brakes. Returns the terminal
-    /// power limits out and in, W.
+    /// power limits out and in, W, and the motor loss it read.
     #[inline(always)]
     fn battery_limit<const EXT: bool>(
         &self,
         a: &mut Actuation,
         dt: f64,
         d: &Dynamics,
-    ) -> (f64, f64) {
+    ) -> (f64, f64, LossAt) {
         let (p_dis_max, p_chg_max) = self.battery.power_limits_w(dt);
         let aux_w = self.aux_w;
-        let p_want = self.motor.electrical_w_in::<EXT>(a.torque_nm, a.w_avg) + aux_w;
+        let asked = LossAt {
+            at: (a.torque_nm.to_bits(), a.w_avg.to_bits()),
+            loss_w: self.motor.loss_w_in::<EXT>(a.torque_nm, a.w_avg),
+        };
+        // `Motor::electrical_w_in`, with the loss kept.
+        let p_want = a.torque_nm * a.w_avg + asked.loss_w + aux_w;
         if p_want > p_dis_max {
             a.battery_limited = true;
             if a.torque_nm > 0.0 {
@@ -695,7 +731,7 @@ impl Powertrain {
             a.friction_n += self.dl.wheel_force_n(new_torque) - self.dl.wheel_force_n(a.torque_nm);
             a.torque_nm = new_torque;
         }
-        (p_dis_max, p_chg_max)
+        (p_dis_max, p_chg_max, asked)
     }
 
     /// Brakes: with limits enforced they keep the motor from overspeeding (downhill); standing
@@ -794,7 +830,7 @@ impl Acc {
         };
         self.kinetic_j += 0.5 * m_i * (a.v_next * a.v_next - v_start * v_start);
         if EXT {
-            self.max_temp = self.max_temp.max(temperature_c);
+            raise(&mut self.max_temp, temperature_c);
         }
         e.regen_kwh += regen_w * dt;
         e.traction_kwh += s.p_wheel.max(0.0) * dt;
@@ -809,8 +845,8 @@ impl Acc {
         e.friction_brake_kwh += a.friction_n * v_avg * dt;
         self.distance_m += v_avg * dt;
 
-        self.max_i = self.max_i.max(b.current_a);
-        self.min_i = self.min_i.min(b.current_a);
+        raise(&mut self.max_i, b.current_a);
+        lower(&mut self.min_i, b.current_a);
         let over = |x: f64, limit: f64| if x > limit { dt } else { 0.0 };
         self.over_i_s += over(b.current_a, lim.i_dis_a);
         self.over_chg_i_s += over(-b.current_a, lim.i_chg_a);
@@ -819,16 +855,16 @@ impl Acc {
             self.over_p_chg_s += over(-b.terminal_w, lim.p_chg_w);
         }
         self.over_w_s += over(w_end, lim.w_max_radps);
-        self.max_w = self.max_w.max(w_end);
-        self.min_v = self.min_v.min(b.voltage_v);
-        self.max_pm = self.max_pm.max(s.p_mech);
-        self.min_pm = self.min_pm.min(s.p_mech);
-        self.max_pt = self.max_pt.max(b.terminal_w);
-        self.min_pt = self.min_pt.min(b.terminal_w);
-        self.max_t = self.max_t.max(a.torque_nm);
-        self.min_t = self.min_t.min(a.torque_nm);
-        self.max_loss = self.max_loss.max(s.loss);
-        self.min_loss = self.min_loss.min(s.loss);
+        raise(&mut self.max_w, w_end);
+        lower(&mut self.min_v, b.voltage_v);
+        raise(&mut self.max_pm, s.p_mech);
+        lower(&mut self.min_pm, s.p_mech);
+        raise(&mut self.max_pt, b.terminal_w);
+        lower(&mut self.min_pt, b.terminal_w);
+        raise(&mut self.max_t, a.torque_nm);
+        lower(&mut self.min_t, a.torque_nm);
+        raise(&mut self.max_loss, s.loss);
+        lower(&mut self.min_loss, s.loss);
         if a.at_torque_limit {
             self.t_torque += dt;
         }
@@ -1065,7 +1101,7 @@ fn run_in<const EXT: bool>(
 
             // The sample's record: its end state and its last (sub-)step's values.
             let err = goal - speed;
-            acc.max_err = acc.max_err.max(err.abs());
+            raise(&mut acc.max_err, err.abs());
             acc.sq_err += err * err;
             if err.abs() > err_limit {
                 acc.t_out += dt;
