@@ -296,6 +296,14 @@ fn raise(m: &mut f64, x: f64) {
     }
 }
 
+/// `*t += dt` for a time that grows in few steps: out of line, so that the loop branches
+/// past it rather than loading, adding zero and storing every step.
+#[cold]
+#[inline(never)]
+fn add_time(t: &mut f64, dt: f64) {
+    *t += dt;
+}
+
 /// `*m = m.min(x)` for a running extreme that is never NaN (see [`raise`]).
 #[inline(always)]
 fn lower(m: &mut f64, x: f64) {
@@ -847,14 +855,23 @@ impl Acc {
 
         raise(&mut self.max_i, b.current_a);
         lower(&mut self.min_i, b.current_a);
-        let over = |x: f64, limit: f64| if x > limit { dt } else { 0.0 };
-        self.over_i_s += over(b.current_a, lim.i_dis_a);
-        self.over_chg_i_s += over(-b.current_a, lim.i_chg_a);
-        if lim.power_limited {
-            self.over_p_dis_s += over(b.terminal_w, lim.p_dis_w);
-            self.over_p_chg_s += over(-b.terminal_w, lim.p_chg_w);
+        if b.current_a > lim.i_dis_a {
+            add_time(&mut self.over_i_s, dt);
         }
-        self.over_w_s += over(w_end, lim.w_max_radps);
+        if -b.current_a > lim.i_chg_a {
+            add_time(&mut self.over_chg_i_s, dt);
+        }
+        if lim.power_limited {
+            if b.terminal_w > lim.p_dis_w {
+                add_time(&mut self.over_p_dis_s, dt);
+            }
+            if -b.terminal_w > lim.p_chg_w {
+                add_time(&mut self.over_p_chg_s, dt);
+            }
+        }
+        if w_end > lim.w_max_radps {
+            add_time(&mut self.over_w_s, dt);
+        }
         raise(&mut self.max_w, w_end);
         lower(&mut self.min_v, b.voltage_v);
         raise(&mut self.max_pm, s.p_mech);
@@ -866,16 +883,16 @@ impl Acc {
         raise(&mut self.max_loss, s.loss);
         lower(&mut self.min_loss, s.loss);
         if a.at_torque_limit {
-            self.t_torque += dt;
+            add_time(&mut self.t_torque, dt);
         }
         if a.at_regen_limit {
-            self.t_regen += dt;
+            add_time(&mut self.t_regen, dt);
         }
         if a.at_speed_limit {
-            self.t_speed += dt;
+            add_time(&mut self.t_speed, dt);
         }
         if a.at_adhesion_limit {
-            self.t_adhesion += dt;
+            add_time(&mut self.t_adhesion, dt);
         }
         if a.battery_limited || s.p_term != s.p_demand {
             self.t_batt += dt;
