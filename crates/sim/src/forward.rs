@@ -296,12 +296,14 @@ fn raise(m: &mut f64, x: f64) {
     }
 }
 
-/// `*t += dt` for a time that grows in few steps: out of line, so that the loop branches
-/// past it rather than loading, adding zero and storing every step.
+/// `*sum += x` for a sum that grows in few steps (a time over a limit, unserved energy): out of
+/// line, so that the loop branches past it rather than loading, adding zero and storing every
+/// step. Skipping a zero leaves the sum as adding it would (a sum that starts at +0 and adds
+/// nothing but ±0 and nonzero values is never −0).
 #[cold]
 #[inline(never)]
-fn add_time(t: &mut f64, dt: f64) {
-    *t += dt;
+fn add_seldom(sum: &mut f64, x: f64) {
+    *sum += x;
 }
 
 /// `*m = m.min(x)` for a running extreme that is never NaN (see [`raise`]).
@@ -829,48 +831,53 @@ impl Acc {
         // Regenerated: the shaft power absorbed less the copper loss its torque adds, i.e. what
         // the battery saves against coasting with zero torque along the same trajectory (which
         // blending keeps): the study's "energy saved by regeneration" (section 4.8).
-        let regen_w = if a.torque_nm < 0.0 {
-            motor
+        if a.torque_nm < 0.0 {
+            let regen_w = motor
                 .regen_saving_w_in::<EXT>(a.torque_nm, a.w_avg)
-                .max(0.0)
-        } else {
-            0.0
-        };
+                .max(0.0);
+            e.regen_kwh += regen_w * dt;
+        }
         self.kinetic_j += 0.5 * m_i * (a.v_next * a.v_next - v_start * v_start);
         if EXT {
             raise(&mut self.max_temp, temperature_c);
         }
-        e.regen_kwh += regen_w * dt;
         e.traction_kwh += s.p_wheel.max(0.0) * dt;
         e.wheel_regen_kwh += (-s.p_wheel).max(0.0) * dt;
         e.motor_loss_kwh += s.loss * dt;
         e.driveline_loss_kwh += (s.p_mech - s.p_wheel) * dt;
         e.aux_kwh += aux_w * dt;
-        e.unserved_kwh += (s.p_demand - s.p_term) * dt;
+        if s.p_term != s.p_demand {
+            // Zero in all but the steps the battery cut.
+            add_seldom(&mut e.unserved_kwh, (s.p_demand - s.p_term) * dt);
+        }
         e.aero_kwh += s.load.aero_n * v_avg * dt;
         e.rolling_kwh += s.rolling_n * v_avg * dt;
-        e.grade_kwh += s.load.grade_n * v_avg * dt;
-        e.friction_brake_kwh += a.friction_n * v_avg * dt;
+        if s.load.grade_n != 0.0 {
+            e.grade_kwh += s.load.grade_n * v_avg * dt;
+        }
+        if a.friction_n != 0.0 {
+            e.friction_brake_kwh += a.friction_n * v_avg * dt;
+        }
         self.distance_m += v_avg * dt;
 
         raise(&mut self.max_i, b.current_a);
         lower(&mut self.min_i, b.current_a);
         if b.current_a > lim.i_dis_a {
-            add_time(&mut self.over_i_s, dt);
+            add_seldom(&mut self.over_i_s, dt);
         }
         if -b.current_a > lim.i_chg_a {
-            add_time(&mut self.over_chg_i_s, dt);
+            add_seldom(&mut self.over_chg_i_s, dt);
         }
         if lim.power_limited {
             if b.terminal_w > lim.p_dis_w {
-                add_time(&mut self.over_p_dis_s, dt);
+                add_seldom(&mut self.over_p_dis_s, dt);
             }
             if -b.terminal_w > lim.p_chg_w {
-                add_time(&mut self.over_p_chg_s, dt);
+                add_seldom(&mut self.over_p_chg_s, dt);
             }
         }
         if w_end > lim.w_max_radps {
-            add_time(&mut self.over_w_s, dt);
+            add_seldom(&mut self.over_w_s, dt);
         }
         raise(&mut self.max_w, w_end);
         lower(&mut self.min_v, b.voltage_v);
@@ -883,19 +890,19 @@ impl Acc {
         raise(&mut self.max_loss, s.loss);
         lower(&mut self.min_loss, s.loss);
         if a.at_torque_limit {
-            add_time(&mut self.t_torque, dt);
+            add_seldom(&mut self.t_torque, dt);
         }
         if a.at_regen_limit {
-            add_time(&mut self.t_regen, dt);
+            add_seldom(&mut self.t_regen, dt);
         }
         if a.at_speed_limit {
-            add_time(&mut self.t_speed, dt);
+            add_seldom(&mut self.t_speed, dt);
         }
         if a.at_adhesion_limit {
-            add_time(&mut self.t_adhesion, dt);
+            add_seldom(&mut self.t_adhesion, dt);
         }
         if a.battery_limited || s.p_term != s.p_demand {
-            self.t_batt += dt;
+            add_seldom(&mut self.t_batt, dt);
         }
     }
 }
