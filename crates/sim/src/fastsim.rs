@@ -97,9 +97,13 @@ impl Table {
         let increasing = xs.windows(2).all(|w| w[0] < w[1]);
         if let (true, Some(&x0), Some(&xn)) = (t.n >= 2 && increasing, xs.first(), xs.last()) {
             let width = (xn - x0) / BUCKETS as f64;
+            // The bucket starts increase: one walk up the points finds each one's first above.
+            let mut i = 1;
             for (b, first) in t.first_above.iter_mut().enumerate() {
                 let start = x0 + b as f64 * width;
-                let i = xs.partition_point(|&p| p <= start).clamp(1, t.n - 1);
+                while i + 1 < t.n && xs[i] <= start {
+                    i += 1;
+                }
                 // n ≤ MAX_POINTS = 32, so i fits.
                 *first = u8::try_from(i).unwrap_or(u8::MAX);
             }
@@ -802,6 +806,50 @@ mod tests {
         assert_eq!(t.at(0.1, Interpolation::StepLower), 0.9);
         assert_eq!(t.at(-1.0, Interpolation::Linear), 0.8);
         assert_eq!(t.at(5.0, Interpolation::Linear), 0.95);
+    }
+
+    #[test]
+    fn the_bucket_index_finds_the_segment_a_binary_search_finds() {
+        // FASTSim's motor grid (two points in some buckets' reach), an uneven one, and a
+        // C-rate axis that starts below zero; each read at its points, one ulp either side of
+        // them and of every bucket start, and between: the segment must be the one
+        // `partition_point` (the definition: first point above x) gives.
+        let grids: [&[f64]; 3] = [
+            &[0.0, 0.02, 0.04, 0.06, 0.08, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0],
+            &[0.0, 0.001, 0.0011, 0.5, 0.5000001, 0.9, 1.0],
+            &[-3.0, -0.5, 0.1, 0.5, 2.0],
+        ];
+        for xs in grids {
+            let t = Table::new(xs, &vec![0.9; xs.len()]);
+            assert!(t.buckets_per_x > 0.0);
+            let (x0, xn) = (xs[0], xs[xs.len() - 1]);
+            let mut probes: Vec<f64> = xs.to_vec();
+            for b in 0..=BUCKETS {
+                probes.push(x0 + b as f64 * (xn - x0) / BUCKETS as f64);
+            }
+            probes.extend((0..1000).map(|k| x0 + (xn - x0) * k as f64 / 999.0));
+            for x in probes.clone() {
+                probes.push(x.next_up());
+                probes.push(x.next_down());
+            }
+            let mut checked = 0;
+            for x in probes.into_iter().filter(|&x| x > x0 && x < xn) {
+                assert_eq!(
+                    t.first_above_x(x),
+                    xs.partition_point(|&p| p <= x),
+                    "x = {x:e} on {xs:?}"
+                );
+                checked += 1;
+            }
+            assert!(checked > 1000);
+        }
+        // Points out of order (no bucket index): the whole-table search.
+        let t = Table::new(&[0.0, 0.5, 0.2, 1.0], &[0.8, 0.9, 0.95, 0.9]);
+        assert_eq!(t.buckets_per_x, 0.0);
+        assert_eq!(
+            t.first_above_x(0.6),
+            [0.0, 0.5, 0.2, 1.0].partition_point(|&p| p <= 0.6)
+        );
     }
 
     #[test]

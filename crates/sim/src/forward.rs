@@ -1036,7 +1036,11 @@ fn run_in<const EXT: bool>(
                     .and_then(|g| g.get(k).copied())
                     .unwrap_or(pt.body.default_grade);
                 let (p0, p1) = demand_w(&pt, target[k], target[k + 1], t[k + 1] - t[k], grade);
-                peak_w = (peak_w.0.max(p0.max(p1)), peak_w.1.min(p0.min(p1)));
+                // Only compared against below, so the sign of a zero does not matter.
+                raise(&mut peak_w.0, p0);
+                raise(&mut peak_w.0, p1);
+                lower(&mut peak_w.1, p0);
+                lower(&mut peak_w.1, p1);
                 (p0, p1)
             })
             .collect()
