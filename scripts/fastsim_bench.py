@@ -4,7 +4,9 @@
 One of FASTSim's bundled BEVs runs `SimDrive.run()` on each cycle read from this repository's
 `cycles/*.csv` (time_s, speed_kmh), so both tools see identical traces. Only `run()` is timed
 (a fresh SimDrive is built before each run, outside the timer). Prints one JSON object per
-cycle: {"cycle", "vehicle", "samples", "runs", "median_ms", "min_ms"}.
+cycle: {"cycle", "vehicle", "samples", "runs", "median_ms", "min_ms", "median_cpu_ms"}:
+wall-clock time, and the process's CPU time (`time.process_time`), which a loaded machine
+inflates far less (a run of 60 ms is preempted there; drivecycle's 0.2 ms mostly is not).
 
 Usage: python3 scripts/fastsim_bench.py [--runs N] [--vehicle NAME.yaml] CYCLE...
 """
@@ -43,12 +45,13 @@ def main() -> int:
         # One untimed run to warm caches and check that the vehicle follows the cycle.
         sd = fsim.SimDrive(veh, cyc)
         sd.run()
-        times = []
+        times, cpu = [], []
         for _ in range(a.runs):
             sd = fsim.SimDrive(veh, cyc)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             sd.run()
             times.append((time.perf_counter() - t0) * 1e3)
+            cpu.append((time.process_time() - c0) * 1e3)
         print(json.dumps({
             "cycle": name,
             "vehicle": a.vehicle,
@@ -56,6 +59,7 @@ def main() -> int:
             "runs": a.runs,
             "median_ms": statistics.median(times),
             "min_ms": min(times),
+            "median_cpu_ms": statistics.median(cpu),
         }))
     return 0
 
