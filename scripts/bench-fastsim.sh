@@ -3,7 +3,9 @@
 # the 2022 Renault Zoe ZE50 that `fastsim` ships, written out by FASTSim (`to_yaml()`) and
 # imported by drivecycle as `drivecycle vehicle import` does, on UDDS and HWFET. In-process:
 # our `simulate_summary` (crates/sim/examples/sim_time.rs, median of RUNS) against FASTSim's
-# `SimDrive.run()` (scripts/fastsim_bench.py, median of 20), each with the vehicle's defaults
+# `SimDrive.run()` (scripts/fastsim_bench.py, median of 20; its wall-clock time and its CPU time,
+# which a loaded machine inflates far less: a 60 ms run is preempted, a 0.2 ms one mostly not,
+# so on a busy machine compare against the CPU time), each with the vehicle's defaults
 # (ours: adaptive sub-steps, docs/vehicle.md `[solver]`) and ours also at one step per sample.
 # As a user runs it: `drivecycle sim CYCLE --vehicle zoe.toml --json` against a Python process
 # that imports fastsim, loads the vehicle and the cycle and runs, with peak memory (GNU time).
@@ -29,11 +31,11 @@ for cycle in udds hwfet; do
     python3 - "$cycle" "$ours" "$one" "$theirs" <<'PY'
 import json, sys
 cycle, ours, one, theirs = sys.argv[1], *(json.loads(a) for a in sys.argv[2:])
-fs = theirs["median_ms"] * 1000
+fs, fs_cpu = theirs["median_ms"] * 1000, theirs["median_cpu_ms"] * 1000
 for what, us in [("drivecycle, adaptive sub-steps", ours["median_us"]),
                  ("drivecycle, one step per sample", one["median_us"])]:
-    print(f"{cycle:<8} {what:<34} {us:9.1f} µs  {fs / us:6.0f}× FASTSim")
-print(f"{cycle:<8} {'FASTSim 3.1 SimDrive.run()':<34} {fs:9.1f} µs")
+    print(f"{cycle:<8} {what:<34} {us:9.1f} µs  {fs / us:6.0f}× FASTSim wall, {fs_cpu / us:4.0f}× CPU")
+print(f"{cycle:<8} {'FASTSim 3.1 SimDrive.run()':<34} {fs:9.1f} µs wall, {fs_cpu:.1f} µs CPU")
 PY
 done
 # Command against command: the whole process, as a user runs each.
