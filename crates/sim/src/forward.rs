@@ -288,7 +288,7 @@ const J_PER_KWH: f64 = 3.6e6;
 
 /// `*m = m.max(x)` for a running extreme that is never NaN: a NaN `x` leaves it, as with
 /// `f64::max`, but in one `maxsd` rather than `f64::max`'s NaN-checking sequence (a dozen
-/// extremes a step made that a tenth of the loop).
+/// extremes a step: 6 % of the loop's instructions).
 #[inline(always)]
 fn raise(m: &mut f64, x: f64) {
     if x > *m {
