@@ -21,7 +21,7 @@ pub enum Commands {
     /// Split traces at their stops into micro-trips and group them by average speed.
     Microtrips(MicrotripsArgs),
     /// Build a representative cycle from a population of traces.
-    Build(BuildArgs),
+    Build(Box<BuildArgs>),
     /// Every statistic of each cycle against a population, with deviations and the score.
     Compare(CompareArgs),
 }
@@ -317,7 +317,7 @@ impl Commands {
         match self {
             Commands::Stats(a) => run_stats(a),
             Commands::Microtrips(a) => run_microtrips(a),
-            Commands::Build(a) => run_build(a),
+            Commands::Build(a) => run_build(*a),
             Commands::Compare(a) => run_compare(a),
         }
     }
