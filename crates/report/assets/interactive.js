@@ -57,7 +57,7 @@
     var self = this;
     this.svg = svg;
     this.lines = [];
-    var els = svg.querySelectorAll(".dc-line, .dc-dots");
+    var els = svg.querySelectorAll(".dc-line, .dc-dots, .dc-cells");
     for (var i = 0; i < els.length; i++) this.lines.push(new Line(els[i]));
     this.time = this.lines.some(function (l) { return /^time/.test(l.xLabel) && l.sorted; });
     this.readout = document.createElement("div");
@@ -125,6 +125,10 @@
     for (var i = 0; i < lines.length; i++) {
       var l = lines[i];
       if (!l.visible() || p.x < l.left || p.x > l.right || p.y < l.top - 4 || p.y > l.bottom + 4) continue;
+      if (l.el.classList.contains("dc-cells")) {
+        rows.push(this.cellAt(l, p));
+        continue;
+      }
       if (l.el.tagName !== "polyline") {
         rows.push(this.nearestDot(l, p));
         continue;
@@ -156,6 +160,19 @@
     if (!best) return null;
     var cx = +best.getAttribute("cx"), cy = +best.getAttribute("cy");
     return l.name + ": " + num(l.toX(cx)) + " " + unit(l.xLabel) + ", " + num(l.toY(cy)) + " " + unit(l.yLabel);
+  };
+
+  // A heat map's cell under the pointer: its panel, bins and value (the cell's <title>).
+  Chart.prototype.cellAt = function (l, p) {
+    var cells = l.el.querySelectorAll("rect");
+    for (var i = 0; i < cells.length; i++) {
+      var c = cells[i], x = +c.getAttribute("x"), y = +c.getAttribute("y");
+      if (p.x >= x && p.x < x + +c.getAttribute("width") && p.y >= y && p.y < y + +c.getAttribute("height")) {
+        var t = c.querySelector("title");
+        return l.name + ": " + (t ? t.textContent : num(+c.getAttribute("data-v")));
+      }
+    }
+    return null;
   };
 
   // Drag to zoom the x axis; the lines are redrawn from their data, the axis gets new ticks.
@@ -232,7 +249,7 @@
     var svgs = document.querySelectorAll("figure svg");
     if (svgs.length) NS = svgs[0].namespaceURI;
     for (var i = 0; i < svgs.length; i++) {
-      if (svgs[i].querySelector(".dc-line, .dc-dots")) svgs[i].dcChart = new Chart(svgs[i]);
+      if (svgs[i].querySelector(".dc-line, .dc-dots, .dc-cells")) svgs[i].dcChart = new Chart(svgs[i]);
     }
     var m = /^#(hover|zoom)=([\w-]+)@(-?[\d.]+)(?:-(-?[\d.]+))?$/.exec(location.hash);
     var c = m && byStem(m[2]);

@@ -11,9 +11,9 @@ pub mod html;
 mod png;
 
 pub use chart::{
-    bar_chart, contour, line_chart, palette_hex, route_map, scatter_chart, speed_trace, BarChart,
-    BarSeries, LineChart, RefLine, RouteMap, ScatterChart, Series, Span, SpeedTrace, Style, Svg,
-    DEFAULT_SIZE,
+    bar_chart, contour, heat_map, line_chart, palette_hex, route_map, scatter_chart, speed_trace,
+    BarChart, BarSeries, HeatMap, HeatPanel, HeatScale, LineChart, RefLine, RouteMap, ScatterChart,
+    Series, Span, SpeedTrace, Style, Svg, DEFAULT_SIZE,
 };
 pub use error::ReportError;
 pub use font::{FONT_FAMILY, FONT_TTF};

@@ -363,7 +363,7 @@ impl PixelMap {
 
     /// `data-map`: x_lo x_hi px_0 px_1 y_lo y_hi py_0 py_1, what a script needs to read values
     /// back from pixels.
-    fn attr(&self) -> String {
+    pub(crate) fn attr(&self) -> String {
         let (a, b) = (self.x, self.y);
         format!(
             "{} {} {} {} {} {} {} {}",

@@ -6,12 +6,14 @@
 
 mod bar;
 mod contour;
+mod heat;
 mod line;
 mod route;
 mod trace;
 
 pub use bar::{bar_chart, BarChart, BarSeries};
 pub use contour::contour;
+pub use heat::{heat_map, HeatMap, HeatPanel, HeatScale};
 pub use line::{line_chart, scatter_chart, LineChart, RefLine, ScatterChart, Series, Style};
 pub use route::{route_map, RouteMap};
 pub use trace::{speed_trace, Span, SpeedTrace};
