@@ -5,6 +5,7 @@ mod util;
 mod corpus;
 mod cycle;
 mod cycles;
+mod demo;
 mod fastsim;
 mod ingest;
 mod output;

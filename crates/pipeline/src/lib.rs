@@ -38,8 +38,15 @@ use drivecycle_sim::Vehicle;
 pub use results::RunResults;
 pub use stages::{Built, Ingested, Population, Simulation};
 
-/// The bundled demo log, relative to the repository root.
+/// The bundled single-log demo, relative to the repository root.
 pub const DEMO_LOG: &str = "data/kathmandu-demo.ulg";
+
+/// The bundled demo fleet that a run with no logs reads, relative to the repository root:
+/// ten SYNTHETIC drives as ULog, GPX and CSV (`data/README.md`).
+pub const DEMO_FLEET: &str = "data/demo-fleet";
+
+/// The study's cycle that a demo run sets beside the built one (its Appendix B).
+pub const DEMO_COMPARE_CYCLE: &str = "kathmandu";
 
 /// The settings of a run. New settings get a default here, so callers that do not know them
 /// keep working.
@@ -95,7 +102,7 @@ impl RunOptions {
 pub struct Job {
     /// The input files (folders expanded).
     pub inputs: Vec<PathBuf>,
-    /// Whether the inputs are the bundled demo log.
+    /// Whether the inputs are the bundled demo fleet.
     pub demo: bool,
     /// The vehicle simulated.
     pub vehicle: Vehicle,
@@ -108,11 +115,12 @@ pub struct Job {
 
 impl Job {
     /// Checks every setting and input before anything is read in earnest: `logs` (files or
-    /// folders; none: the bundled demo log), the vehicle file, the options.
+    /// folders; none: the bundled demo fleet, with the study's Kathmandu cycle set beside the
+    /// built one), the vehicle file, the options.
     pub fn new(
         logs: &[PathBuf],
         vehicle: Option<&Path>,
-        options: RunOptions,
+        mut options: RunOptions,
     ) -> anyhow::Result<Job> {
         if options.candidates == 0 {
             anyhow::bail!("candidates must be at least 1");
@@ -134,12 +142,20 @@ impl Job {
         };
         let demo = logs.is_empty();
         let inputs: Vec<PathBuf> = if demo {
-            vec![demo_path().with_context(|| {
+            let fleet = demo_path().with_context(|| {
                 format!(
-                    "the bundled demo log {DEMO_LOG} is missing; run from the repository root or \
-                     name logs to run on"
+                    "the bundled demo fleet {DEMO_FLEET} is missing; run from the repository \
+                     root or name logs to run on"
                 )
-            })?]
+            })?;
+            if !options
+                .compare_cycles
+                .iter()
+                .any(|c| c == DEMO_COMPARE_CYCLE)
+            {
+                options.compare_cycles.push(DEMO_COMPARE_CYCLE.into());
+            }
+            drivecycle_ingest::expand_inputs(&[fleet])?
         } else {
             drivecycle_ingest::expand_inputs(logs)?
         };
@@ -176,16 +192,16 @@ impl Job {
     }
 }
 
-/// The bundled demo log: in the working directory's `data/`, or in this checkout's.
+/// The bundled demo fleet's folder: in the working directory's `data/`, or in this checkout's.
 pub fn demo_path() -> Option<PathBuf> {
     [
-        PathBuf::from(DEMO_LOG),
+        PathBuf::from(DEMO_FLEET),
         Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../..")
-            .join(DEMO_LOG),
+            .join(DEMO_FLEET),
     ]
     .into_iter()
-    .find(|p| p.is_file())
+    .find(|p| p.is_dir())
 }
 
 /// Told what a run is doing, for a person watching. Every method does nothing by default.

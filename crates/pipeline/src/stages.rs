@@ -546,7 +546,7 @@ pub fn assess(built: &BuildResult) -> StatsSummary {
 }
 
 /// A statistic's label with its display unit, and the factor from the cycle crate's SI value.
-fn stat_label(p: StatParam) -> (&'static str, f64) {
+pub(crate) fn stat_label(p: StatParam) -> (&'static str, f64) {
     match p {
         StatParam::AvgSpeed => ("average speed (km/h)", KMH_PER_MPS),
         StatParam::AvgRunningSpeed => ("average running speed (km/h)", KMH_PER_MPS),

@@ -8,6 +8,7 @@
 mod cycles;
 mod motor;
 mod narrative;
+mod safd;
 mod sections;
 
 use std::path::Path;
@@ -105,8 +106,9 @@ pub fn compose(r: &RunResults, progress: &mut dyn FnMut(&str)) -> Composed {
     let mut charts = Charts { list: Vec::new() };
     let what = if r.info.demo {
         format!(
-            "the bundled demo data ({}, a synthetic log: see below)",
-            r.info.inputs.join(", ")
+            "the bundled demo fleet ({} files of {}, synthetic drives: see below)",
+            r.info.inputs.len(),
+            crate::DEMO_FLEET
         )
     } else {
         r.info.inputs.join(", ")
@@ -135,6 +137,8 @@ pub fn compose(r: &RunResults, progress: &mut dyn FnMut(&str)) -> Composed {
         .push(sections::population(&r.build, &traces, &mut charts));
     progress("cycle");
     doc.sections.push(sections::cycle(r, &mut charts));
+    progress("speed–acceleration distribution");
+    doc.sections.push(safd::section(r, &mut charts));
     progress("analysis");
     doc.sections
         .push(sections::analysis(&r.analysis, &r.gear_series, &mut charts));

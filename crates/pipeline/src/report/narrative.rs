@@ -7,13 +7,18 @@ use drivecycle_report::html::{Block, Section};
 use super::{f, opt};
 use crate::results::RunResults;
 
-/// How the bundled demo log was made (`crates/ingest/examples/make_demo_log.rs`).
-const DEMO_MADE: &str = "The input is the bundled demo log, and it is synthetic: not a recording \
-of a drive. The project's own ULog writer made it (crates/ingest/examples/make_demo_log.rs, \
-seeded, described in data/README.md) from the study's Kathmandu drive cycle (its Appendix B), \
-laid along a plausible route from Tinkune to Bhaktapur at the study's 1 Hz GPS rate, with seeded \
-GPS noise and three bad fixes for the cleaner to drop. It shows what the tool does; its numbers \
-say nothing about real traffic.";
+/// How the bundled demo fleet was made (`crates/ingest/examples/make_demo_fleet/`).
+const DEMO_MADE: &str = "The input is the bundled demo fleet, and it is synthetic: ten made-up \
+drives, not recordings. The project's own writers made them (crates/ingest/examples/make_demo_fleet, \
+seed 20260614, described in data/README.md): each drive is the study's Kathmandu drive cycle \
+(its Appendix B) cut into its micro-trips, drawn again at random and stretched for that drive's \
+traffic (heavy, moderate or light; slower speeds and longer stops in heavy traffic) until it \
+covers a plausible route from Tinkune to Bhaktapur, then logged at 1 Hz with seeded GPS noise on \
+different days and at different times as PX4 ULog, GPX and GPS CSV files. Some carry the faults \
+real loggers have, for the cleaner to deal with: a cold start without a fix, a GPS dropout, a \
+position jump, a log cut short, duplicated rows, a log switched on mid-drive. It shows what the \
+tool does; its numbers say nothing about real traffic, and since the drives are made from the \
+Kathmandu cycle, that cycle is close to them by construction.";
 
 pub(super) fn data_source(r: &RunResults) -> Section {
     let mut blocks = Vec::new();
