@@ -30,7 +30,10 @@ fn committed_fleet_is_the_generators_output() {
     names.sort();
     let mut made: Vec<String> = files.iter().map(|(n, _)| n.to_string()).collect();
     made.sort();
-    assert_eq!(names, made, "data/demo-fleet holds exactly the generator's files");
+    assert_eq!(
+        names, made,
+        "data/demo-fleet holds exactly the generator's files"
+    );
     let mut total = 0;
     for (name, bytes) in &files {
         let old = committed(name);
@@ -113,7 +116,11 @@ fn every_file_reads_back_to_its_fixes() {
                 let utc = got.utc_s.unwrap_or(f64::NAN);
                 assert!((utc - (d.start_unix_s + f.sec) as f64).abs() < 1e-6, "{at}");
                 let v = got.speed_mps.unwrap_or(f64::NAN);
-                assert!((v - f.speed_mps).abs() <= speed_tol, "{at}: {v} vs {}", f.speed_mps);
+                assert!(
+                    (v - f.speed_mps).abs() <= speed_tol,
+                    "{at}: {v} vs {}",
+                    f.speed_mps
+                );
             } else {
                 // No fix: fix_type 0 and no speed (vel_ned_valid false).
                 assert_eq!(got.fix_type, Some(0), "{at}");
