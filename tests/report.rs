@@ -16,12 +16,13 @@ struct Results {
     stdout: String,
 }
 
-/// The input of the shared run: the bundled demo log when it is there, else the study's
-/// Kathmandu cycle as a ready-made trace (both are the same route and speeds).
+/// The input of the shared run: the single-log demo when it is there, else the study's
+/// Kathmandu cycle as a ready-made trace (both are the same route and speeds), so the values
+/// below can be checked against the study's. The default run, on the demo fleet, is tests/demo.rs's.
 fn input() -> Vec<String> {
     let demo = root().join("data/kathmandu-demo.ulg");
     if demo.is_file() {
-        Vec::new()
+        vec![demo.display().to_string()]
     } else {
         vec![root().join("cycles/kathmandu.csv").display().to_string()]
     }
