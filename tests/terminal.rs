@@ -147,7 +147,7 @@ fn quiet_prints_nothing_on_stderr_and_verbose_prints_the_stages() {
     ]);
     let verbose = String::from_utf8_lossy(&o.stderr).into_owned();
     assert!(
-        verbose.contains("ingest: 1 file(s)") && verbose.contains("cycle: "),
+        verbose.contains("ingest: 10 file(s)") && verbose.contains("cycle: "),
         "{verbose}"
     );
     // A trace on stdout puts its summary on stderr, except with --quiet.
@@ -176,8 +176,8 @@ fn run_and_report_json_carry_what_they_wrote() {
         serde_json::from_slice(&std::fs::read(out.join("run.json")).unwrap()).unwrap();
     assert_eq!(r["files"], info["files"].as_array().unwrap().len());
     assert_eq!(r["cycle"]["candidates"], 300);
-    // The demo is one log, one trace (data/README.md).
-    assert_eq!(r["population"]["traces"], 1);
+    // The demo is the fleet's ten files, one drive each, all road driving (data/README.md).
+    assert_eq!(r["population"]["traces"], 10);
     let sim: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("sim_summary.json")).unwrap()).unwrap();
     assert_eq!(r["simulation"]["wh_per_km"], sim["wh_per_km"]);

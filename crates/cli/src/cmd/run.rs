@@ -22,15 +22,16 @@ use crate::output::{write_file, write_json};
 pub enum Commands {
     /// Run the whole job: logs → clean traces → built cycle → statistics → simulation → report.
     ///
-    /// With no LOG it runs on the bundled demo log (data/kathmandu-demo.ulg). Writes every result
-    /// and report.html into the output directory.
+    /// With no LOG it runs on the bundled demo fleet (data/demo-fleet: ten synthetic drives) and
+    /// sets the study's Kathmandu cycle beside the built one. Writes every result and
+    /// report.html into the output directory.
     Run(RunArgs),
 }
 
 #[derive(Args)]
 pub struct RunArgs {
     /// Logs or folders of logs: ULog, MCAP, GPX, NMEA, GPS CSV, or a time–speed CSV
-    /// (`time_s,speed_kmh`) used as it is. None: the bundled demo.
+    /// (`time_s,speed_kmh`) used as it is. None: the bundled demo fleet.
     #[arg(value_name = "LOG")]
     logs: Vec<PathBuf>,
     /// Output directory.

@@ -419,8 +419,8 @@ fn iso_utc(unix_s: u64) -> String {
 
 fn note(d: &Drive) -> String {
     format!(
-        "SYNTHETIC drive of the drivecycle demo fleet: the study's Kathmandu cycle micro-trips \
-         recombined for {} traffic; made by crates/ingest/examples/make_demo_fleet (seed {SEED})",
+        "SYNTHETIC drive of the drivecycle demo fleet, traffic {}: the study's Kathmandu cycle's \
+         micro-trips recombined; made by crates/ingest/examples/make_demo_fleet (seed {SEED})",
         d.traffic
     )
 }
