@@ -358,7 +358,7 @@ pub fn fixes(d: &Drive, index: u64) -> Result<Vec<Fix>, String> {
         }
         let ((lat, lon), brg) = along(dist, &seg);
         let m_per_deg_lon = m_per_deg_lat * lat.to_radians().cos();
-        let (n_noise, e_noise) = (1.0 * normal(&mut rng), 1.0 * normal(&mut rng));
+        let (n_noise, e_noise) = (normal(&mut rng), normal(&mut rng)); // σ = 1 m
         let mut f = Fix {
             sec: (i / 2) as u64,
             lat: lat + n_noise / m_per_deg_lat,
@@ -373,7 +373,7 @@ pub fn fixes(d: &Drive, index: u64) -> Result<Vec<Fix>, String> {
             valid: true,
             sats: 11 + (rng.gen::<f64>() * 6.0) as u8,
             hdop: 0.7 + 0.3 * rng.gen::<f64>(),
-            eph_m: 1.5 + 1.0 * rng.gen::<f64>(),
+            eph_m: 1.5 + rng.gen::<f64>(),
         };
         for fault in d.faults {
             match *fault {
