@@ -214,6 +214,7 @@ fn the_report_has_every_section_from_the_typed_results() {
             "ingest",
             "population",
             "cycle",
+            "safd",
             "analysis",
             "simulation",
             "regeneration",
@@ -222,11 +223,13 @@ fn the_report_has_every_section_from_the_typed_results() {
             "files"
         ]
     );
-    // A time–speed trace has no positions, so no route: the 22 other charts of docs/report.md,
-    // and four per cycle set beside the built one (HWFET, WLTC class 2).
+    // A time–speed trace has no positions, so no route: the 23 other charts of docs/report.md
+    // (the SAFD heat maps among them), and four per cycle set beside the built one (HWFET, WLTC
+    // class 2).
     let stems: Vec<&str> = c.charts.iter().map(|(s, _)| s.as_str()).collect();
     assert!(!stems.contains(&"route"));
-    assert_eq!(stems.len(), 22 + 2 * 4, "{stems:?}");
+    assert!(stems.contains(&"safd"));
+    assert_eq!(stems.len(), 23 + 2 * 4, "{stems:?}");
     let rendered = drivecycle_pipeline::report::render(&back, false, &mut |_| {}).expect("render");
     assert_eq!(
         rendered.files.last().map(|f| f.path.as_str()),
@@ -234,7 +237,7 @@ fn the_report_has_every_section_from_the_typed_results() {
     );
     assert_eq!(
         rendered.files.len(),
-        30 + 2,
+        31 + 2,
         "SVG only, then run.mcap and the page"
     );
     assert_eq!(
