@@ -214,6 +214,7 @@ fn the_report_has_every_section_from_the_typed_results() {
             "ingest",
             "population",
             "cycle",
+            "safd",
             "validation",
             "analysis",
             "simulation",
@@ -223,13 +224,14 @@ fn the_report_has_every_section_from_the_typed_results() {
             "files"
         ]
     );
-    // A time–speed trace has no positions, so no route: the 23 other charts of docs/report.md
-    // (`convergence` among them), and four per cycle set beside the built one (HWFET, WLTC
-    // class 2).
+    // A time–speed trace has no positions, so no route: the 24 other charts of docs/report.md
+    // (the SAFD heat maps and `convergence` among them), and four per cycle set beside the
+    // built one (HWFET, WLTC class 2).
     let stems: Vec<&str> = c.charts.iter().map(|(s, _)| s.as_str()).collect();
     assert!(!stems.contains(&"route"));
+    assert!(stems.contains(&"safd"));
     assert!(stems.contains(&"convergence"));
-    assert_eq!(stems.len(), 23 + 2 * 4, "{stems:?}");
+    assert_eq!(stems.len(), 24 + 2 * 4, "{stems:?}");
     let rendered =
         drivecycle_pipeline::report::render(&back, false, &mut drivecycle_pipeline::Quiet)
             .expect("render");
