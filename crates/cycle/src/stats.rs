@@ -260,12 +260,7 @@ impl Safd {
         if self.bins != p.bins || self.time_pct.len() != p.time_pct.len() {
             return None;
         }
-        let (mut num, mut den) = (0.0, 0.0);
-        for (c, p) in self.time_pct.iter().zip(&p.time_pct) {
-            num += (c - p) * (c - p);
-            den += p * p;
-        }
-        Some(if den > 0.0 { num / den * 100.0 } else { 0.0 })
+        Some(distribution_difference_pct(&self.time_pct, &p.time_pct))
     }
 }
 
@@ -347,12 +342,7 @@ impl VspDistribution {
         if self.lo_kw_per_t != p.lo_kw_per_t || self.time_pct.len() != p.time_pct.len() {
             return None;
         }
-        let (mut num, mut den) = (0.0, 0.0);
-        for (c, p) in self.time_pct.iter().zip(&p.time_pct) {
-            num += (c - p) * (c - p);
-            den += p * p;
-        }
-        Some(if den > 0.0 { num / den * 100.0 } else { 0.0 })
+        Some(distribution_difference_pct(&self.time_pct, &p.time_pct))
     }
 }
 
@@ -1105,6 +1095,21 @@ impl CycleStats {
             Param::KineticIntensity => self.kinetic_intensity_per_km,
             Param::Safd | Param::Vsp => 0.0,
         }
+    }
+}
+
+/// `Σ (cᵢ − pᵢ)² / Σ pᵢ² × 100` of two distributions over the same bins (Lin & Niemeier 2002),
+/// 0 when the reference is empty.
+fn distribution_difference_pct(c: &[f64], p: &[f64]) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for (c, p) in c.iter().zip(p) {
+        num += (c - p) * (c - p);
+        den += p * p;
+    }
+    if den > 0.0 {
+        num / den * 100.0
+    } else {
+        0.0
     }
 }
 
