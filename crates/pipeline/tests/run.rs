@@ -241,7 +241,7 @@ fn the_report_has_every_section_from_the_typed_results() {
     );
     assert_eq!(
         rendered.files.len(),
-        31 + 2,
+        24 + 2 * 4 + 2,
         "SVG only, then run.mcap and the page"
     );
     assert_eq!(
