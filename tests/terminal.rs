@@ -367,3 +367,31 @@ fn the_sweep_tables_fit_80_columns() {
         "{text}"
     );
 }
+
+#[test]
+fn the_microtrip_and_cycle_tables_fit_80_columns() {
+    // Each trace's name heads its rows, and each cycle's source goes under its row, so long
+    // names and sources wrap by design.
+    for args in [&["microtrips", "kathmandu", "udds"][..], &["cycles"][..]] {
+        let o = bin().args(args).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = String::from_utf8(o.stdout).unwrap();
+        for line in text.lines() {
+            assert!(
+                line.chars().count() <= 80,
+                "{args:?}: {} columns: {line}",
+                line.chars().count()
+            );
+        }
+    }
+    // microtrips: both traces head their rows (the study's 6 micro-trips and UDDS's 16).
+    let o = bin()
+        .args(["microtrips", "kathmandu", "udds"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8(o.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let k = lines.iter().position(|l| *l == "kathmandu").unwrap();
+    let u = lines.iter().position(|l| *l == "udds").unwrap();
+    assert_eq!(u - k, 2 + 6, "{text}");
+}

@@ -515,27 +515,30 @@ fn run_microtrips(a: MicrotripsArgs) -> anyhow::Result<()> {
         return crate::output::print_json(&json);
     }
     let mut out = std::io::stdout().lock();
-    writeln!(
-        out,
-        "{:<20} {:>3} {:>8} {:>8} {:>7} {:>8} {:>7} {:>7} {:>7} {:>5} {:>6}",
-        "trace",
-        "#",
-        "start_s",
-        "end_s",
-        "dur_s",
-        "dist_m",
-        "avg_kmh",
-        "max_kmh",
-        "idle_s",
-        "group",
-        "usable"
-    )?;
+    // Within 80 columns by design: each trace's name on a line of its own above its rows.
+    let mut last: Option<&str> = None;
     for m in &trips {
-        let name = short(&m.trace_name, 20);
+        if last != Some(m.trace_name.as_str()) {
+            writeln!(out, "{}", short(&m.trace_name, 78))?;
+            writeln!(
+                out,
+                "  {:>3} {:>8} {:>8} {:>7} {:>8} {:>7} {:>7} {:>7} {:>5} {}",
+                "#",
+                "start_s",
+                "end_s",
+                "dur_s",
+                "dist_m",
+                "avg_kmh",
+                "max_kmh",
+                "idle_s",
+                "group",
+                "usable"
+            )?;
+            last = Some(m.trace_name.as_str());
+        }
         writeln!(
             out,
-            "{:<20} {:>3} {:>8.1} {:>8.1} {:>7.1} {:>8.1} {:>7.2} {:>7.2} {:>7.1} {:>5} {:>6}",
-            name,
+            "  {:>3} {:>8.1} {:>8.1} {:>7.1} {:>8.1} {:>7.2} {:>7.2} {:>7.1} {:>5} {}",
             m.index,
             m.start_s,
             m.end_s,
@@ -548,9 +551,9 @@ fn run_microtrips(a: MicrotripsArgs) -> anyhow::Result<()> {
             if m.usable() {
                 "yes"
             } else if !m.starts_at_rest {
-                "no: starts moving"
+                "no: starts"
             } else {
-                "no: ends moving"
+                "no: ends"
             }
         )?;
     }
@@ -558,7 +561,8 @@ fn run_microtrips(a: MicrotripsArgs) -> anyhow::Result<()> {
     print_groups(&mut out, &groups)?;
     writeln!(
         out,
-        "\n{} micro-trips in {} trace(s); stop = below {} km/h for ≥ {} s; a micro-trip exceeds {} km/h",
+        "\n{} micro-trips in {} trace(s); stop = below {} km/h for ≥ {} s;\n\
+         a micro-trip exceeds {} km/h",
         trips.len(),
         traces.len(),
         o.thresholds.idle_speed_kmh,

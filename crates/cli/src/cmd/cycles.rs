@@ -95,13 +95,13 @@ impl Commands {
         let mut out = std::io::stdout().lock();
         writeln!(
             out,
-            "{:<13} {:>7} {:>6} {:>10} {:>11} {:>8} {:>8}  source",
+            "{:<13} {:>7} {:>6} {:>10} {:>11} {:>8} {:>8}",
             "name", "samples", "step_s", "duration_s", "distance_km", "avg_kmh", "max_kmh"
         )?;
         for r in rows {
             writeln!(
                 out,
-                "{:<13} {:>7} {:>6} {:>10} {:>11.3} {:>8.2} {:>8.2}  {}",
+                "{:<13} {:>7} {:>6} {:>10} {:>11.3} {:>8.2} {:>8.2}",
                 r.name,
                 r.samples,
                 r.step_s,
@@ -109,8 +109,9 @@ impl Commands {
                 r.distance_km,
                 r.avg_speed_kmh,
                 r.max_speed_kmh,
-                r.source
             )?;
+            // The source under its row, wrapped, so the table stays within 80 columns.
+            super::ingest::wrap(&mut out, &r.source, "  ")?;
         }
         Ok(())
     }

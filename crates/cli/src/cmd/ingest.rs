@@ -997,7 +997,7 @@ fn print_table(out: &mut impl Write, s: &Summary) -> anyhow::Result<()> {
 
 /// Writes `text` after `indent` in lines of at most 80 columns: broken at spaces where it can,
 /// inside a word (a long path) where it must; continuation lines are indented two more.
-fn wrap(out: &mut impl Write, text: &str, indent: &str) -> std::io::Result<()> {
+pub(super) fn wrap(out: &mut impl Write, text: &str, indent: &str) -> std::io::Result<()> {
     const WIDTH: usize = 80;
     let mut first = true;
     let mut rest: Vec<char> = text.chars().collect();
