@@ -522,17 +522,8 @@ fn run_microtrips(a: MicrotripsArgs) -> anyhow::Result<()> {
             writeln!(out, "{}", short(&m.trace_name, 78))?;
             writeln!(
                 out,
-                "  {:>3} {:>8} {:>8} {:>7} {:>8} {:>7} {:>7} {:>7} {:>5} {}",
-                "#",
-                "start_s",
-                "end_s",
-                "dur_s",
-                "dist_m",
-                "avg_kmh",
-                "max_kmh",
-                "idle_s",
-                "group",
-                "usable"
+                "  {:>3} {:>8} {:>8} {:>7} {:>8} {:>7} {:>7} {:>7} {:>5} usable",
+                "#", "start_s", "end_s", "dur_s", "dist_m", "avg_kmh", "max_kmh", "idle_s", "group",
             )?;
             last = Some(m.trace_name.as_str());
         }

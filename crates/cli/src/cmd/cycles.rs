@@ -111,7 +111,7 @@ impl Commands {
                 r.max_speed_kmh,
             )?;
             // The source under its row, wrapped, so the table stays within 80 columns.
-            super::ingest::wrap(&mut out, &r.source, "  ")?;
+            super::ingest::wrap(&mut out, r.source, "  ")?;
         }
         Ok(())
     }
