@@ -369,10 +369,16 @@ fn the_sweep_tables_fit_80_columns() {
 }
 
 #[test]
-fn the_microtrip_and_cycle_tables_fit_80_columns() {
-    // Each trace's name heads its rows, and each cycle's source goes under its row, so long
-    // names and sources wrap by design.
-    for args in [&["microtrips", "kathmandu", "udds"][..], &["cycles"][..]] {
+fn the_tables_and_summaries_fit_80_columns() {
+    // Each trace's name heads its rows, each cycle's source goes under its row, and long
+    // label–value lines continue under their value: wrapped by design.
+    for args in [
+        &["microtrips", "kathmandu", "udds"][..],
+        &["cycles"][..],
+        &["sim", "udds"][..],
+        &["size-battery", "--range-km", "120", "--cycle", "hwfet"][..],
+        &["stats", "kathmandu", "udds", "hwfet"][..],
+    ] {
         let o = bin().args(args).output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let text = String::from_utf8(o.stdout).unwrap();

@@ -443,7 +443,8 @@ fn run_stats(a: StatsArgs) -> anyhow::Result<()> {
     print_stats_table(&mut out, &stats)?;
     writeln!(
         out,
-        "\nidle < {} km/h; creep < {} km/h at |a| ≤ {} m/s²; stop ≥ {} s; SAFD {} km/h × {} m/s² bins (--json for the values)",
+        "\nidle < {} km/h; creep < {} km/h at |a| ≤ {} m/s²; stop ≥ {} s;\n\
+         SAFD {} km/h × {} m/s² bins (--json for the values)",
         o.thresholds.idle_speed_kmh,
         o.thresholds.creep_speed_kmh,
         o.thresholds.accel_threshold_mps2,

@@ -412,9 +412,9 @@ fn run_sim(a: SimArgs) -> anyhow::Result<()> {
     if to_stdout && crate::term::level() == crate::term::Level::Quiet {
         Ok(())
     } else if to_stdout {
-        print_summary(&mut std::io::stderr().lock(), &r.summary, &v)
+        print_summary_fit(&mut std::io::stderr().lock(), &r.summary, &v)
     } else {
-        print_summary(&mut std::io::stdout().lock(), &r.summary, &v)
+        print_summary_fit(&mut std::io::stdout().lock(), &r.summary, &v)
     }
 }
 
@@ -430,6 +430,14 @@ fn write_steps(path: &Path, steps: &[drivecycle_sim::Step]) -> anyhow::Result<()
 
 fn opt_km(x: Option<f64>) -> String {
     x.map_or("— (no SoC drop)".to_string(), |r| format!("{r:.1} km"))
+}
+
+/// [`print_summary`] within 80 columns.
+fn print_summary_fit(o: &mut impl Write, s: &Summary, v: &Vehicle) -> anyhow::Result<()> {
+    let mut buf = Vec::new();
+    print_summary(&mut buf, s, v)?;
+    o.write_all(crate::term::fit_80(&String::from_utf8_lossy(&buf)).as_bytes())?;
+    Ok(())
 }
 
 fn print_summary(o: &mut impl Write, s: &Summary, v: &Vehicle) -> anyhow::Result<()> {
@@ -688,7 +696,8 @@ fn run_size(a: SizeArgs) -> anyhow::Result<()> {
     if a.json {
         return print_json(&r);
     }
-    let mut o = std::io::stdout().lock();
+    // Written whole, then wrapped within 80 columns.
+    let mut o: Vec<u8> = Vec::new();
     writeln!(
         o,
         "Energy per km (quasi-static at the wheels | forward model at the battery):"
@@ -757,5 +766,8 @@ fn run_size(a: SizeArgs) -> anyhow::Result<()> {
                 .map_or(String::new(), |c| format!(" on {c}"))
         )?;
     }
+    std::io::stdout()
+        .lock()
+        .write_all(crate::term::fit_80(&String::from_utf8_lossy(&o)).as_bytes())?;
     Ok(())
 }
