@@ -444,8 +444,11 @@ fn print_summary(o: &mut impl Write, s: &Summary, v: &Vehicle) -> anyhow::Result
     let e = &s.energy;
     writeln!(
         o,
-        "{} on {}, gear {}, regen share {:.2}",
-        s.vehicle, s.cycle, s.gear, s.regen_share
+        "{} on {}, gear {}, regen {} %",
+        s.vehicle,
+        s.cycle,
+        s.gear,
+        (s.regen_share * 1e4).round() / 1e2
     )?;
     writeln!(
         o,
