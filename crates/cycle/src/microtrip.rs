@@ -61,7 +61,49 @@ pub struct MicroTrip {
     pub sums: Sums,
 }
 
+/// Where a micro-trip lies in its trace and how it begins and ends; [`MicroTrip::new`] takes
+/// its figures from its sums.
+pub(crate) struct Place {
+    pub trace: usize,
+    pub trace_name: String,
+    pub index: usize,
+    pub first_sample: usize,
+    pub last_sample: usize,
+    pub start_s: f64,
+    pub end_s: f64,
+    pub starts_at_rest: bool,
+    pub ends_at_rest: bool,
+    pub ends_in_stop: bool,
+}
+
 impl MicroTrip {
+    /// The micro-trip at `p` with the figures of `sums` (group 0 until grouped).
+    pub(crate) fn new(p: Place, sums: Sums) -> Self {
+        MicroTrip {
+            trace: p.trace,
+            trace_name: p.trace_name,
+            index: p.index,
+            first_sample: p.first_sample,
+            last_sample: p.last_sample,
+            start_s: p.start_s,
+            end_s: p.end_s,
+            duration_s: sums.duration_s,
+            distance_m: sums.distance_m,
+            avg_speed_mps: if sums.duration_s > 0.0 {
+                sums.distance_m / sums.duration_s
+            } else {
+                0.0
+            },
+            max_speed_mps: sums.max_speed_mps,
+            idle_s: sums.idle_s,
+            starts_at_rest: p.starts_at_rest,
+            ends_at_rest: p.ends_at_rest,
+            ends_in_stop: p.ends_in_stop,
+            group: 0,
+            sums,
+        }
+    }
+
     /// It can be a piece of a candidate cycle: it starts and ends at rest, so speed stays
     /// continuous wherever it is placed.
     pub fn usable(&self) -> bool {
@@ -95,29 +137,21 @@ pub fn split_microtrips(
                 .filter(|&&s| s > sp.first && s <= sp.last)
                 .count() as f64;
             sums.microtrips = 1.0;
-            MicroTrip {
-                trace,
-                trace_name: c.name.clone(),
-                index: k,
-                first_sample: sp.first,
-                last_sample: sp.last,
-                start_s: c.time_s[sp.first],
-                end_s: c.time_s[sp.last],
-                duration_s: sums.duration_s,
-                distance_m: sums.distance_m,
-                avg_speed_mps: if sums.duration_s > 0.0 {
-                    sums.distance_m / sums.duration_s
-                } else {
-                    0.0
+            MicroTrip::new(
+                Place {
+                    trace,
+                    trace_name: c.name.clone(),
+                    index: k,
+                    first_sample: sp.first,
+                    last_sample: sp.last,
+                    start_s: c.time_s[sp.first],
+                    end_s: c.time_s[sp.last],
+                    starts_at_rest: c.speed_mps[sp.first] < idle,
+                    ends_at_rest: c.speed_mps[sp.last] < idle,
+                    ends_in_stop: sp.ends_in_stop,
                 },
-                max_speed_mps: sums.max_speed_mps,
-                idle_s: sums.idle_s,
-                starts_at_rest: c.speed_mps[sp.first] < idle,
-                ends_at_rest: c.speed_mps[sp.last] < idle,
-                ends_in_stop: sp.ends_in_stop,
-                group: 0,
                 sums,
-            }
+            )
         })
         .collect())
 }

@@ -11,7 +11,7 @@
 //! at rest. The population's statistics are those of the traces as logged; only the candidate
 //! pieces carry the ramps. Off by default; `--snippets` (`BuildOptions::snippets`) turns it on.
 
-use crate::microtrip::MicroTrip;
+use crate::microtrip::{MicroTrip, Place};
 use crate::stats::{CycleStats, Param, StatsOptions, Sums, Thresholds};
 use crate::{Cycle, CycleError};
 
@@ -104,29 +104,21 @@ pub(crate) fn snippets(
         // at its first sample), plus the one its ramp down ends in.
         sums.stops = m.sums.stops + f64::from(u8::from(ends_ramped));
         sums.microtrips = 1.0;
-        let trip = MicroTrip {
-            trace: m.trace,
-            trace_name: m.trace_name.clone(),
-            index: m.index,
-            first_sample: 0,
-            last_sample: last,
-            start_s: cycle.time_s[0],
-            end_s: cycle.time_s[last],
-            duration_s: sums.duration_s,
-            distance_m: sums.distance_m,
-            avg_speed_mps: if sums.duration_s > 0.0 {
-                sums.distance_m / sums.duration_s
-            } else {
-                0.0
+        let trip = MicroTrip::new(
+            Place {
+                trace: m.trace,
+                trace_name: m.trace_name.clone(),
+                index: m.index,
+                first_sample: 0,
+                last_sample: last,
+                start_s: cycle.time_s[0],
+                end_s: cycle.time_s[last],
+                starts_at_rest: true,
+                ends_at_rest: true,
+                ends_in_stop: m.ends_in_stop || ends_ramped,
             },
-            max_speed_mps: sums.max_speed_mps,
-            idle_s: sums.idle_s,
-            starts_at_rest: true,
-            ends_at_rest: true,
-            ends_in_stop: m.ends_in_stop || ends_ramped,
-            group: 0,
             sums,
-        };
+        );
         out.push(Snippet {
             cycle,
             trip,
