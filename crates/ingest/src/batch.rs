@@ -332,6 +332,39 @@ fn sniff(path: &Path, read: &ReadOptions) -> Result<(Format, Vec<u8>, File), Ing
 /// A file's tracks, or `None` when the file must be read whole instead.
 type Tracks<S> = Option<Result<Vec<Result<Streamed<S>, IngestError>>, IngestError>>;
 
+/// Fixes read on a thread of their own and handed to `consume` on this one in batches, so that
+/// parsing and cleaning run side by side (each about half of a CSV ingest's work); the reader
+/// comes back when `consume` is done, with its warnings and track names. Batches are few and
+/// bounded (the channel holds four), so memory stays independent of the file.
+fn pipelined<I, T>(rdr: I, consume: impl FnOnce(&mut dyn Iterator<Item = I::Item>) -> T) -> (I, T)
+where
+    I: Iterator + Send,
+    I::Item: Send,
+{
+    const BATCH: usize = 2048;
+    std::thread::scope(|scope| {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<I::Item>>(4);
+        let reader = scope.spawn(move || {
+            let mut rdr = rdr;
+            loop {
+                let batch: Vec<I::Item> = rdr.by_ref().take(BATCH).collect();
+                let end = batch.len() < BATCH;
+                // A closed channel: the consumer stopped early (an error, or a fleet file that
+                // must be sorted first); what is left of the file is not wanted.
+                if batch.is_empty() || tx.send(batch).is_err() || end {
+                    return rdr;
+                }
+            }
+        });
+        let out = consume(&mut rx.iter().flatten());
+        drop(rx);
+        let rdr = reader
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        (rdr, out)
+    })
+}
+
 /// Feeds track fixes to one cleaner per track. `sorted` asks that each track's fixes come in
 /// time order; `None` when one does not.
 fn feed<S: TraceSink>(
@@ -409,14 +442,15 @@ fn finish<S: TraceSink>(
     })
 }
 
-fn stream_csv<R: Read, S: TraceSink>(
-    mut rdr: crate::CsvFixes<R>,
+fn stream_csv<R: Read + Send, S: TraceSink>(
+    rdr: crate::CsvFixes<R>,
     origin: &str,
     clean_opts: &CleanOptions,
     open: &mut dyn FnMut() -> Result<S, IngestError>,
 ) -> Tracks<S> {
     let sorted = rdr.has_vehicle_column();
-    let slots = match feed(&mut rdr.by_ref(), clean_opts, open, &|| sorted)? {
+    let (rdr, slots) = pipelined(rdr, |fixes| feed(fixes, clean_opts, open, &|| sorted));
+    let slots = match slots? {
         Ok(s) => s,
         Err(e) => return Some(Err(e)),
     };
@@ -439,13 +473,14 @@ fn stream_csv<R: Read, S: TraceSink>(
         .collect()))
 }
 
-fn stream_gpx<R: BufRead, S: TraceSink>(
-    mut rdr: crate::GpxFixes<R>,
+fn stream_gpx<R: BufRead + Send, S: TraceSink>(
+    rdr: crate::GpxFixes<R>,
     origin: &str,
     clean_opts: &CleanOptions,
     open: &mut dyn FnMut() -> Result<S, IngestError>,
 ) -> Tracks<S> {
-    let slots = match feed(&mut rdr.by_ref(), clean_opts, open, &|| false)? {
+    let (rdr, slots) = pipelined(rdr, |fixes| feed(fixes, clean_opts, open, &|| false));
+    let slots = match slots? {
         Ok(s) => s,
         Err(e) => return Some(Err(e)),
     };
@@ -474,13 +509,14 @@ fn stream_gpx<R: BufRead, S: TraceSink>(
         .collect()))
 }
 
-fn stream_nmea<R: BufRead, S: TraceSink>(
-    mut rdr: crate::NmeaFixes<R>,
+fn stream_nmea<R: BufRead + Send, S: TraceSink>(
+    rdr: crate::NmeaFixes<R>,
     origin: &str,
     clean_opts: &CleanOptions,
     open: &mut dyn FnMut() -> Result<S, IngestError>,
 ) -> Tracks<S> {
-    let slots = match feed(&mut rdr.by_ref(), clean_opts, open, &|| false)? {
+    let (rdr, slots) = pipelined(rdr, |fixes| feed(fixes, clean_opts, open, &|| false));
+    let slots = match slots? {
         Ok(s) => s,
         Err(e) => return Some(Err(e)),
     };
