@@ -205,7 +205,9 @@ def run(inputs: Union[str, os.PathLike, Sequence[Union[str, os.PathLike]]],
 from ._native import (  # noqa: E402
     expand_inputs,
     finish_run,
+    ingest_bytes,
     ingest_file,
+    is_log_name,
     member_stats,
     merge_search,
     population,
@@ -216,6 +218,8 @@ from ._native import (  # noqa: E402
 __all__ += [
     "expand_inputs",
     "ingest_file",
+    "ingest_bytes",
+    "is_log_name",
     "population",
     "member_stats",
     "reduce_stats",

@@ -62,6 +62,11 @@ def expand_inputs(inputs: Sequence[_Path]) -> List[str]:
 def ingest_file(path: _Path, *, step_s: float = 1.0) -> Tuple[bytes, Dict[str, Any], List[Tuple[str, pa.Table]]]:
     """One file read and cleaned as ``drivecycle run`` does: (result bytes, its ingest.json
     entry, [(trace slug, trace table)])."""
+def ingest_bytes(name: _Path, data: bytes, *, step_s: float = 1.0) -> Tuple[bytes, Dict[str, Any], List[Tuple[str, pa.Table]]]:
+    """:func:`ingest_file` on a file's bytes (fetched from object storage), ``name`` naming
+    it as its path would."""
+def is_log_name(name: str) -> bool:
+    """True for a folder entry a run takes from the folder: not hidden, a log's extension."""
 def population(files: Sequence[bytes], *, keep_non_driving: bool = False) -> Tuple[bytes, int, List[str]]:
     """The files' results (in input order) assembled: (population bytes, members, set aside)."""
 def member_stats(population: bytes, start: int, end: int) -> List[Tuple[int, Dict[str, Any], pa.Table]]:
@@ -77,5 +82,7 @@ def merge_search(parts: Sequence[Mapping[str, Any]], *, candidates: int, seed: i
 def finish_run(inputs: Sequence[_Path], out_dir: _Path, files: Sequence[bytes],
                search: Mapping[str, Any], *, vehicle: Optional[_Path] = None,
                candidates: int = 20000, seed: int = 1, duration_s: Optional[float] = None,
-               step_s: float = 1.0, keep_non_driving: bool = False) -> Dict[str, Any]:
-    """The rest of the run from the files' results and the merged search: run()'s folder."""
+               step_s: float = 1.0, keep_non_driving: bool = False,
+               listed: bool = False) -> Dict[str, Any]:
+    """The rest of the run from the files' results and the merged search: run()'s folder.
+    ``listed``: ``inputs`` are the files themselves (URIs read elsewhere), not opened here."""

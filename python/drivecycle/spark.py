@@ -31,7 +31,13 @@ Command line (also under ``spark-submit``)::
     python -m drivecycle.spark run INPUT... -o OUT [--candidates N] [--seed S] [--master URL]
 
 The default master is ``local[*]``; under ``spark-submit`` the master it was given is used.
-Inputs are files or folders on a file system every worker sees (local, NFS, a mounted bucket).
+An input is a file or folder on a file system every worker sees (local, NFS, a mounted
+bucket), read by the tasks from its path; or a URI with a scheme (``s3a://bucket/logs``,
+``hdfs://namenode/fleet``, ``file:///data/logs``), listed on the driver through Spark's Hadoop
+file system (a folder gives its own log files, not hidden, sorted by name, as a folder path
+does) and read by Spark (``binaryFiles``), so object storage needs no mount: only the
+connector and credentials the cluster already has for it. A log from a URI is named by its
+URI in ``ingest.json`` and the report.
 """
 
 from __future__ import annotations
@@ -39,6 +45,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
 import time
 from typing import Any, Dict, List, Optional, Sequence
@@ -132,6 +139,43 @@ _REPORT_SCHEMA = (
 )
 
 
+def _is_uri(p: str) -> bool:
+    """A URI with a scheme of two or more characters (``C:/logs`` is a path)."""
+    return re.match(r"^[A-Za-z][A-Za-z0-9+.-]+://", p) is not None
+
+
+def _list_uri(sc, uri: str) -> List[str]:
+    """The log files a URI names, through Spark's Hadoop file system: a file as it is; a
+    folder's own files that ``drivecycle run`` would take from it, sorted by name."""
+    jvm = sc._jvm
+    path = jvm.org.apache.hadoop.fs.Path(uri)
+    try:
+        fs = path.getFileSystem(sc._jsc.hadoopConfiguration())
+        status = fs.getFileStatus(path)
+        if not status.isDirectory():
+            return [status.getPath().toString()]
+        entries = fs.listStatus(path)
+    except Exception as e:  # py4j wraps the JVM's FileNotFoundException, IOException, ...
+        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise drivecycle.DrivecycleError(f"listing {uri}: {msg}") from None
+    names = [st.getPath().toString() for st in entries
+             if st.isFile() and _native.is_log_name(st.getPath().getName())]
+    return sorted(names)
+
+
+def _expand(sc, inputs: Sequence[str]) -> List[tuple]:
+    """The input files in ``drivecycle run``'s order, each with whether Spark reads it (it
+    came from a URI: Hadoop writes ``file:///x`` back as ``file:/x``): each input in turn, a
+    folder (path or URI) by its files."""
+    files: List[tuple] = []
+    for p in inputs:
+        if _is_uri(p):
+            files.extend((f, True) for f in _list_uri(sc, p))
+        else:
+            files.extend((f, False) for f in _native.expand_inputs([p]))
+    return files
+
+
 def _ranges(n: int, parts: int) -> List[tuple]:
     parts = max(1, min(parts, n)) if n else 1
     cuts = [n * k // parts for k in range(parts + 1)]
@@ -174,7 +218,8 @@ def run(inputs: Sequence[str], out_dir: str, *, candidates: int = 20_000, seed: 
     timings: Dict[str, float] = {}
 
     t0 = time.perf_counter()
-    files = _native.expand_inputs(inputs)
+    listed = _expand(sc, inputs)
+    files = [f for f, _ in listed]
     if not files:
         raise drivecycle.DrivecycleError(f"no input files in {inputs}")
     sources = _sources(files)
@@ -182,11 +227,10 @@ def run(inputs: Sequence[str], out_dir: str, *, candidates: int = 20_000, seed: 
     n_ingest = ingest_tasks or min(len(files), max(2, sc.defaultParallelism * 4))
     fail_dir = _fail_once_dir
 
-    def ingest_part(index_part, rows):
-        _one_thread()
-        _fail_once(fail_dir, "ingest", index_part)
-        out = []
-        for i, path, source in rows:
+    def ingest_one(i, path, source, data=None):
+        if data is not None:
+            blob, entry, tables = _native.ingest_bytes(path, data, step_s=step_s)
+        else:
             # The library names the file as given (as `drivecycle run` does): a relative path
             # is read from the driver's working directory.
             prev = os.getcwd()
@@ -196,17 +240,50 @@ def run(inputs: Sequence[str], out_dir: str, *, candidates: int = 20_000, seed: 
                 blob, entry, tables = _native.ingest_file(path, step_s=step_s)
             finally:
                 os.chdir(prev)
-            parts = []
-            for k, (slug, table) in enumerate(tables):
-                part = source if len(tables) == 1 else f"{source}_{k + 1}"
-                parts.append(part)
-                _write_atomic(os.path.join(pq_dir, "traces", f"source={part}", "part-0.parquet"),
-                              _parquet_bytes(table))
-            out.append((i, blob, json.dumps(_report_rows(i, path, source, entry, parts))))
-        return out
+        parts = []
+        for k, (slug, table) in enumerate(tables):
+            part = source if len(tables) == 1 else f"{source}_{k + 1}"
+            parts.append(part)
+            _write_atomic(os.path.join(pq_dir, "traces", f"source={part}", "part-0.parquet"),
+                          _parquet_bytes(table))
+        return (i, blob, json.dumps(_report_rows(i, path, source, entry, parts)))
+
+    def ingest_part(index_part, rows):
+        _one_thread()
+        _fail_once(fail_dir, "ingest", index_part)
+        return [ingest_one(i, path, source) for i, path, source in rows]
 
     rows = [(i, f, s) for i, (f, s) in enumerate(zip(files, sources))]
-    got = (sc.parallelize(rows, n_ingest).mapPartitionsWithIndex(ingest_part).collect())
+    from_uri = [r for r, (_, uri) in zip(rows, listed) if uri]
+    by_uri = {f: (i, s) for i, f, s in from_uri}
+    if len(by_uri) != len(from_uri):
+        raise drivecycle.DrivecycleError("a URI's file is given twice: "
+                                         + next(f for f in by_uri if files.count(f) > 1))
+
+    def ingest_uri_part(index_part, pairs):
+        _one_thread()
+        _fail_once(fail_dir, "ingest-uri", index_part)
+        out = []
+        for path, data in pairs:
+            if path not in by_uri:
+                raise drivecycle.DrivecycleError(f"Spark read {path}, which was not listed")
+            i, source = by_uri[path]
+            out.append(ingest_one(i, path, source, data))
+        return out
+
+    local = [r for r, (_, uri) in zip(rows, listed) if not uri]
+    rdds = []
+    if local:
+        rdds.append(sc.parallelize(local, min(n_ingest, len(local)))
+                    .mapPartitionsWithIndex(ingest_part))
+    if by_uri:
+        if any("," in f for f in by_uri):
+            # binaryFiles takes its paths joined by commas.
+            raise drivecycle.DrivecycleError(
+                "a URI with a comma in it: " + next(f for f in by_uri if "," in f))
+        rdds.append(sc.binaryFiles(",".join(by_uri), minPartitions=min(n_ingest, len(by_uri)))
+                    .mapPartitionsWithIndex(ingest_uri_part))
+    got = (rdds[0] if len(rdds) == 1 else sc.union(rdds)).collect()
     got.sort(key=lambda x: x[0])
     if [g[0] for g in got] != list(range(len(files))):
         raise drivecycle.DrivecycleError("the ingest tasks did not return every file once")
@@ -262,9 +339,11 @@ def run(inputs: Sequence[str], out_dir: str, *, candidates: int = 20_000, seed: 
     timings["search_s"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    result = _native.finish_run(inputs, out_dir, blobs, merged, vehicle=vehicle,
-                                candidates=candidates, seed=seed, duration_s=duration_s,
-                                step_s=step_s, keep_non_driving=keep_non_driving)
+    # With URIs among the inputs the job is given the listed files (nothing to open here).
+    result = _native.finish_run(files if by_uri else inputs, out_dir, blobs, merged,
+                                vehicle=vehicle, candidates=candidates, seed=seed,
+                                duration_s=duration_s, step_s=step_s,
+                                keep_non_driving=keep_non_driving, listed=bool(by_uri))
     timings["finish_s"] = time.perf_counter() - t0
     pop_bc.unpersist()
     result["spark"] = {

@@ -112,7 +112,15 @@ pub fn ingest_file<'py>(
     let file = py
         .detach(|| stages::ingest_file(&path, &clean, None))
         .map_err(anyhow_err)?;
-    let bytes = to_cbor(&file)?;
+    ingested(py, &file)
+}
+
+/// What [`ingest_file`] and [`ingest_bytes`] return for one file.
+fn ingested<'py>(
+    py: Python<'py>,
+    file: &stages::FileIngest,
+) -> PyResult<(Bound<'py, PyBytes>, Bound<'py, PyAny>, Bound<'py, PyList>)> {
+    let bytes = to_cbor(file)?;
     let tables = PyList::empty(py);
     for t in &file.traces {
         tables.append((&t.slug, convert::table(py, tables::trace(&t.trace)?)?))?;
@@ -122,6 +130,30 @@ pub fn ingest_file<'py>(
         convert::any(py, &file.entry)?,
         tables,
     ))
+}
+
+/// [`ingest_file`] on a file's bytes (Spark's `binaryFiles` of a URI in object storage):
+/// `name` names the file in the results as its path would.
+#[pyfunction]
+#[pyo3(signature = (name, data, *, step_s=1.0))]
+pub fn ingest_bytes<'py>(
+    py: Python<'py>,
+    name: PathBuf,
+    data: &[u8],
+    step_s: f64,
+) -> PyResult<(Bound<'py, PyBytes>, Bound<'py, PyAny>, Bound<'py, PyList>)> {
+    let clean = clean_options(step_s)?;
+    let file = py
+        .detach(|| stages::ingest_bytes(data, &name, &clean, None))
+        .map_err(anyhow_err)?;
+    ingested(py, &file)
+}
+
+/// True when a folder entry of this name is a log a run takes from the folder (not hidden,
+/// a log's extension), as `expand_inputs` chooses them.
+#[pyfunction]
+pub fn is_log_name(name: &str) -> bool {
+    drivecycle_ingest::is_log_name(name)
 }
 
 /// The population from the files' results (in the inputs' order): (population bytes, number
@@ -269,7 +301,7 @@ impl Engine for Given {
 /// The rest of the run on the driver, from the files' results (in the inputs' order) and the
 /// merged search: the same run folder as `drivecycle.run` / `drivecycle run`.
 #[pyfunction]
-#[pyo3(signature = (inputs, out_dir, files, search, *, vehicle=None, candidates=20_000, seed=1, duration_s=None, step_s=1.0, keep_non_driving=false))]
+#[pyo3(signature = (inputs, out_dir, files, search, *, vehicle=None, candidates=20_000, seed=1, duration_s=None, step_s=1.0, keep_non_driving=false, listed=false))]
 #[allow(clippy::too_many_arguments)]
 pub fn finish_run<'py>(
     py: Python<'py>,
@@ -283,6 +315,7 @@ pub fn finish_run<'py>(
     duration_s: Option<f64>,
     step_s: f64,
     keep_non_driving: bool,
+    listed: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let v = vehicle_of(vehicle)?;
     let search = part_of(&search)?;
@@ -292,6 +325,7 @@ pub fn finish_run<'py>(
         duration_s,
         step_s,
         keep_non_driving,
+        listed,
     };
     let done = py.detach(|| -> PyResult<_> {
         let mut engine = Given {

@@ -20,6 +20,8 @@ pub struct RunOptions {
     pub duration_s: Option<f64>,
     pub step_s: f64,
     pub keep_non_driving: bool,
+    /// The inputs are URIs an engine reads itself: named as given, not opened here.
+    pub listed: bool,
 }
 
 pub struct Done {
@@ -65,7 +67,12 @@ pub fn run_with(
     if inputs.is_empty() {
         return Err(crate::fail(format!("no input files in {inputs:?}")));
     }
-    let mut job = Job::new(inputs, None, options).map_err(pipeline_error)?;
+    let job = if o.listed {
+        Job::listed(inputs, None, options)
+    } else {
+        Job::new(inputs, None, options)
+    };
+    let mut job = job.map_err(pipeline_error)?;
     job.vehicle = vehicle.clone();
     let mut data: Vec<OutFile> = Vec::new();
     let mut sink = |f: &OutFile| -> anyhow::Result<()> {

@@ -314,6 +314,7 @@ fn run<'py>(
         duration_s,
         step_s,
         keep_non_driving,
+        listed: false,
     };
     let done = py.detach(|| job::run(&inputs, Path::new(&out_dir), &v, &opts))?;
     job::to_python(py, done)
@@ -333,6 +334,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(fleet::expand_inputs, m)?)?;
     m.add_function(wrap_pyfunction!(fleet::ingest_file, m)?)?;
+    m.add_function(wrap_pyfunction!(fleet::ingest_bytes, m)?)?;
+    m.add_function(wrap_pyfunction!(fleet::is_log_name, m)?)?;
     m.add_function(wrap_pyfunction!(fleet::population, m)?)?;
     m.add_function(wrap_pyfunction!(fleet::member_stats, m)?)?;
     m.add_function(wrap_pyfunction!(fleet::reduce_stats, m)?)?;

@@ -166,6 +166,34 @@ def test_the_command_line_entry_point(spark_session, fleet, monkeypatch, capsys)
     assert "spark" in capsys.readouterr().out
 
 
+def test_uri_inputs_are_listed_and_read_by_spark_with_the_same_answer(spark_session, fleet,
+                                                                      tmp_path):
+    # A file:// URI takes the route an s3a:// or hdfs:// one takes: listed on the driver by
+    # Hadoop's file system, the bytes read by binaryFiles, ingested from memory in the tasks.
+    root, made = fleet
+    uri = (root / "fleet").as_uri()
+    out = tmp_path / "uri"
+    res = dspark.run([uri], str(out), candidates=CANDIDATES, seed=SEED, spark=spark_session,
+                     search_tasks=5)
+    for name in ["cycle.csv", "stats.json"]:
+        assert (root / "cli" / name).read_bytes() == (out / name).read_bytes(), name
+    # Every log of the folder, in the folder's order, each named by its URI.
+    ingest = json.loads((out / "ingest.json").read_text())
+    paths = [i["path"] for i in ingest["inputs"]]
+    assert len(paths) == N_LOGS and all(p.startswith("file:/") for p in paths)
+    assert [Path(p).name for p in paths] == sorted(Path(f).name for f in made["files"])
+    cli_ingest = json.loads((root / "cli" / "ingest.json").read_text())
+    assert ([bool(i["error"]) for i in ingest["inputs"]]
+            == [bool(i["error"]) for i in cli_ingest["inputs"]])
+    assert res["spark"]["files"] == N_LOGS
+
+
+def test_a_uri_that_names_nothing_is_an_error_naming_it(spark_session, tmp_path):
+    missing = (tmp_path / "nowhere").as_uri()
+    with pytest.raises(drivecycle.DrivecycleError, match="listing file:.*nowhere"):
+        dspark.run([missing], str(tmp_path / "out"), candidates=10, spark=spark_session)
+
+
 def test_a_search_that_misses_a_range_is_refused(fleet):
     root, _ = fleet
     files = drivecycle.expand_inputs([str(root / "fleet")])[:40]

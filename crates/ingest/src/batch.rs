@@ -132,8 +132,41 @@ impl FileOutcome {
 
 /// Reads and cleans one file.
 pub fn ingest_path(path: &Path, read: &ReadOptions, clean_opts: &CleanOptions) -> FileOutcome {
+    cleaned(path, read_path(path, read), clean_opts)
+}
+
+/// [`ingest_path`] on a file's bytes already in memory (fetched from object storage, say):
+/// `path` names them, and with the first bytes decides the format as it would for a file.
+pub fn ingest_bytes(
+    data: &[u8],
+    path: &Path,
+    read: &ReadOptions,
+    clean_opts: &CleanOptions,
+) -> FileOutcome {
+    let format = read
+        .format
+        .unwrap_or_else(|| detect(path, &data[..data.len().min(8192)]));
+    let tracks = read_bytes(data, &path.display().to_string(), format, read);
+    cleaned(path, tracks.map(|t| (format, t)), clean_opts)
+}
+
+/// True when a folder's entry of this name is one of the logs [`expand_inputs`] takes from it:
+/// not hidden, with a log's extension.
+pub fn is_log_name(name: &str) -> bool {
+    !name.starts_with('.')
+        && Path::new(name)
+            .extension()
+            .and_then(|x| x.to_str())
+            .is_some_and(|x| KNOWN_EXTENSIONS.contains(&x.to_ascii_lowercase().as_str()))
+}
+
+fn cleaned(
+    path: &Path,
+    read: Result<(Format, Vec<Track>), IngestError>,
+    clean_opts: &CleanOptions,
+) -> FileOutcome {
     let origin = path.display().to_string();
-    match read_path(path, read) {
+    match read {
         Err(e) => FileOutcome {
             path: path.to_path_buf(),
             format: None,
@@ -187,13 +220,7 @@ pub fn expand_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, IngestError> {
                     source,
                 })?;
                 let path = e.path();
-                let name = e.file_name();
-                let name = name.to_string_lossy();
-                let known = path
-                    .extension()
-                    .and_then(|x| x.to_str())
-                    .is_some_and(|x| KNOWN_EXTENSIONS.contains(&x.to_ascii_lowercase().as_str()));
-                if path.is_file() && !name.starts_with('.') && known {
+                if path.is_file() && is_log_name(&e.file_name().to_string_lossy()) {
                     files.push(path);
                 }
             }

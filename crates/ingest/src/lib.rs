@@ -20,8 +20,8 @@ pub mod ulog;
 mod ulog_mcap;
 
 pub use batch::{
-    expand_inputs, ingest_path, ingest_paths, read_bytes, read_path, stream_path, Cleaned,
-    FileOutcome, ReadOptions, StreamOutcome, Streamed,
+    expand_inputs, ingest_bytes, ingest_path, ingest_paths, is_log_name, read_bytes, read_path,
+    stream_path, Cleaned, FileOutcome, ReadOptions, StreamOutcome, Streamed,
 };
 pub use clean::{
     clean, clean_distance_true, CappedGaps, CleanOptions, CleanReport, Cleaner, Dropped, Gap,

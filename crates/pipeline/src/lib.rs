@@ -130,7 +130,29 @@ impl Job {
     pub fn new(
         logs: &[PathBuf],
         vehicle: Option<&Path>,
+        options: RunOptions,
+    ) -> anyhow::Result<Job> {
+        Self::checked(logs, vehicle, options, true)
+    }
+
+    /// [`Job::new`] on inputs that an [`Engine`] reads itself (URIs of files in object storage,
+    /// read by Spark): each named as given, neither expanded as a folder nor opened here.
+    pub fn listed(
+        inputs: &[PathBuf],
+        vehicle: Option<&Path>,
+        options: RunOptions,
+    ) -> anyhow::Result<Job> {
+        if inputs.is_empty() {
+            anyhow::bail!("no input files");
+        }
+        Self::checked(inputs, vehicle, options, false)
+    }
+
+    fn checked(
+        logs: &[PathBuf],
+        vehicle: Option<&Path>,
         mut options: RunOptions,
+        local: bool,
     ) -> anyhow::Result<Job> {
         if options.candidates == 0 {
             anyhow::bail!("candidates must be at least 1");
@@ -177,13 +199,15 @@ impl Job {
                 options.compare_cycles.push(DEMO_COMPARE_CYCLE.into());
             }
             drivecycle_ingest::expand_inputs(&[fleet])?
-        } else {
+        } else if local {
             drivecycle_ingest::expand_inputs(logs)?
+        } else {
+            logs.to_vec()
         };
         if inputs.is_empty() {
             anyhow::bail!("no input files in {logs:?}");
         }
-        for p in &inputs {
+        for p in inputs.iter().filter(|_| local) {
             std::fs::File::open(p).with_context(|| format!("reading {}", p.display()))?;
         }
         for c in &options.compare_cycles {

@@ -67,7 +67,7 @@ pub fn ingest_private(
     let outcomes = drivecycle_ingest::ingest_paths(inputs, &ReadOptions::default(), clean);
     let files = outcomes
         .into_iter()
-        .map(|o| ingest_outcome(o, privacy))
+        .map(|o| ingest_outcome(o, None, privacy))
         .collect::<anyhow::Result<Vec<_>>>()?;
     assemble(files)
 }
@@ -118,13 +118,38 @@ pub fn ingest_file(
 ) -> anyhow::Result<FileIngest> {
     ingest_outcome(
         drivecycle_ingest::ingest_path(path, &ReadOptions::default(), clean),
+        None,
         privacy,
     )
 }
 
-fn ingest_outcome(o: FileOutcome, privacy: Option<&PrivacyOptions>) -> anyhow::Result<FileIngest> {
-    let mut file = if drivecycle_trace::is_trace_csv(&o.path) || o.tracks.is_err() {
-        ingest_as_trace(&o)
+/// [`ingest_file`] on a file's bytes already in memory (a Spark task's file from object
+/// storage): `path` names it in the results as the path would.
+pub fn ingest_bytes(
+    data: &[u8],
+    path: &Path,
+    clean: &CleanOptions,
+    privacy: Option<&PrivacyOptions>,
+) -> anyhow::Result<FileIngest> {
+    ingest_outcome(
+        drivecycle_ingest::ingest_bytes(data, path, &ReadOptions::default(), clean),
+        Some(data),
+        privacy,
+    )
+}
+
+/// `content`: the file's bytes when they were given rather than read from `o.path`.
+fn ingest_outcome(
+    o: FileOutcome,
+    content: Option<&[u8]>,
+    privacy: Option<&PrivacyOptions>,
+) -> anyhow::Result<FileIngest> {
+    let is_trace = match content {
+        Some(data) => drivecycle_trace::is_trace_csv_from(&o.path, data),
+        None => drivecycle_trace::is_trace_csv(&o.path),
+    };
+    let mut file = if is_trace || o.tracks.is_err() {
+        ingest_as_trace(&o, content, is_trace)
     } else {
         ingest_tracks(o)?
     };
@@ -196,12 +221,15 @@ pub fn assemble(files: Vec<FileIngest>) -> anyhow::Result<Ingested> {
 }
 
 /// A time–speed CSV taken as it is: one trace, each of its segments one member.
-fn ingest_as_trace(o: &FileOutcome) -> FileIngest {
+fn ingest_as_trace(o: &FileOutcome, content: Option<&[u8]>, is_trace: bool) -> FileIngest {
     let path = o.path.display().to_string();
     let mut file = FileIngest::empty(&path);
-    let read = drivecycle_trace::read_path(&o.path)
-        .map_err(drivecycle_cycle::CycleError::from)
-        .and_then(|segs| Ok((Cycle::from_segments(&segs)?, segs)));
+    let read = match content {
+        Some(data) => drivecycle_trace::read_bytes(&o.path, data),
+        None => drivecycle_trace::read_path(&o.path),
+    }
+    .map_err(drivecycle_cycle::CycleError::from)
+    .and_then(|segs| Ok((Cycle::from_segments(&segs)?, segs)));
     match read {
         Ok((_, segs)) => {
             file.traces.push(FileTrace {
@@ -223,7 +251,7 @@ fn ingest_as_trace(o: &FileOutcome) -> FileIngest {
         // Not a trace: the GPS reader's error says more, unless it looked like one.
         Err(e) => {
             file.entry.error = Some(match &o.tracks {
-                Err(ie) if !drivecycle_trace::is_trace_csv(&o.path) => format!("{ie:#}"),
+                Err(ie) if !is_trace => format!("{ie:#}"),
                 _ => format!("{e:#}"),
             })
         }
@@ -813,6 +841,41 @@ fn slug_text(base: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_file_s_bytes_ingest_as_the_file_does() {
+        // Bytes fetched from object storage must give what the path gives: every format the
+        // demo fleet holds, a trace CSV taken as it is, and a file that is neither.
+        let fleet = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/demo-fleet");
+        let dir = tempfile::tempdir().unwrap();
+        let trace = dir.path().join("cycle.csv");
+        std::fs::write(&trace, "time_s,speed_kmh\n0,0\n1,3.6\n2,7.2\n3,3.6\n4,0\n").unwrap();
+        let junk = dir.path().join("junk.gpx");
+        std::fs::write(&junk, "<gpx><trk><trkseg><trkpt lat=\"1\"").unwrap();
+        let clean = CleanOptions::default();
+        let mut paths: Vec<PathBuf> = [
+            "d01-mon-peak.ulg",
+            "d05-sat-morning.gpx",
+            "d08-tue-morning.csv",
+        ]
+        .iter()
+        .map(|f| fleet.join(f))
+        .collect();
+        paths.extend([trace, junk]);
+        for p in &paths {
+            let data = std::fs::read(p).unwrap();
+            let by_path = ingest_file(p, &clean, None).unwrap();
+            let by_bytes = ingest_bytes(&data, p, &clean, None).unwrap();
+            assert_eq!(by_path, by_bytes, "{}", p.display());
+        }
+        let cycle = ingest_file(&paths[3], &clean, None).unwrap();
+        assert!(cycle.entry.traces[0].report.is_none(), "taken as it is");
+        assert!(ingest_file(&paths[4], &clean, None)
+            .unwrap()
+            .entry
+            .error
+            .is_some());
+    }
 
     #[test]
     fn slugs_are_file_names() {

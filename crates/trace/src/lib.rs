@@ -41,7 +41,7 @@ pub use parquet::{
     arrow_schema, is_parquet, read_parquet_bytes, read_parquet_path, unit_of, Table, TableColumn,
     NAME_KEY, START_UTC_KEY,
 };
-pub use read::{is_trace_csv, read_csv, read_csv_path, TraceReader};
+pub use read::{is_trace_csv, is_trace_csv_from, read_csv, read_csv_path, TraceReader};
 pub use write::TraceWriter;
 
 /// True when the path names a Parquet file by its extension (`.parquet`).
@@ -59,12 +59,28 @@ pub fn read_path(path: &std::path::Path) -> Result<Vec<Trace>, TraceError> {
     #[cfg(feature = "parquet")]
     return read_parquet_path(path);
     #[cfg(not(feature = "parquet"))]
-    Err(TraceError::Parquet {
+    Err(no_parquet(path))
+}
+
+/// [`read_path`] on a file's bytes already in memory, `path` naming them.
+pub fn read_bytes(path: &std::path::Path, data: &[u8]) -> Result<Vec<Trace>, TraceError> {
+    if !is_parquet_path(path) {
+        return read_csv(path.display().to_string(), data);
+    }
+    #[cfg(feature = "parquet")]
+    return read_parquet_bytes(path.display().to_string(), data.to_vec());
+    #[cfg(not(feature = "parquet"))]
+    Err(no_parquet(path))
+}
+
+#[cfg(not(feature = "parquet"))]
+fn no_parquet(path: &std::path::Path) -> TraceError {
+    TraceError::Parquet {
         origin: path.display().to_string(),
         row: None,
         column: None,
         message: "this build of drivecycle has no Parquet support (feature `parquet`)".into(),
-    })
+    }
 }
 
 /// km/h in one m/s (exact).

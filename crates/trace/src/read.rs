@@ -359,14 +359,15 @@ const KNOWN: [&str; 11] = [
 /// schema: a drive cycle or a trace written by drivecycle, to read with this crate as it is
 /// rather than to clean again as a GPS log. Reads only the header.
 pub fn is_trace_csv(path: &Path) -> bool {
-    let csv_ext = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
-    let Ok(f) = std::fs::File::open(path) else {
-        return false;
-    };
-    csv_ext
-        && TraceReader::new(String::new(), f)
+    std::fs::File::open(path).is_ok_and(|f| is_trace_csv_from(path, f))
+}
+
+/// [`is_trace_csv`] on a file's content (bytes fetched from object storage, say), `path`
+/// giving its name.
+pub fn is_trace_csv_from(path: &Path, content: impl Read) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("csv"))
+        && TraceReader::new(String::new(), content)
             .is_ok_and(|r| r.headers.iter().all(|h| KNOWN.contains(&h.as_str())))
 }
 
