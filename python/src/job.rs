@@ -87,7 +87,8 @@ pub fn run_with(
     // The report from the folder as written, as `drivecycle run` draws it (SVG charts only).
     let back = folder::read(out).map_err(pipeline_error)?;
     let rendered =
-        drivecycle_pipeline::report::render(&back, false, &mut drivecycle_pipeline::Quiet).map_err(pipeline_error)?;
+        drivecycle_pipeline::report::render(&back, false, &mut drivecycle_pipeline::Quiet)
+            .map_err(pipeline_error)?;
     for f in &rendered.files {
         write(out, f)?;
     }
