@@ -505,193 +505,295 @@ pub fn import_fastsim_yaml(text: &str, origin: &str) -> Result<Imported, SimErro
             format!("`pt_type` is {kind}; only battery-electric (BEV) vehicles can be imported"),
         ));
     };
-    let res = bev.get("res", origin)?;
-    let em = bev.get("em", origin)?;
-    let tx = bev.get("transmission", origin)?;
-    let ch = root.get("chassis", origin)?;
-
-    // Mass: FASTSim's vehicle mass is the total every force uses.
-    let mass_kg = root.get("mass_kilograms", origin)?.positive(origin)?;
-    let r = ch.get("wheel_radius_meters", origin)?.positive(origin)?;
-    let inertia = ch
-        .get("wheel_inertia_kilogram_square_meters", origin)?
-        .num(origin)?
-        .max(0.0);
-    let wheels = ch.get("num_wheels", origin)?.num(origin)?.max(0.0);
-    // FASTSim adds ½·n·I·((v/r)² − (v₀/r)²)/dt to the tractive power: a mass of n·I/r².
-    let delta = 1.0 + wheels * inertia / (r * r * mass_kg);
-    notes.push(format!(
-        "rotating_mass_factor {delta:.5} = 1 + {wheels} wheels × {inertia} kg·m² / ({r} m)² / {mass_kg} kg"
-    ));
-
-    let eta_tx = match tx.get("eff_interp", origin)? {
+    let eta_tx = match bev.get("transmission", origin)?.get("eff_interp", origin)? {
         n if n.value.is_number() => n.positive(origin)?,
         n => n.get("Constant", origin)?.positive(origin)?,
     };
+    let chassis = ImportedChassis::read(&root, origin, &mut notes)?;
+    let motor = ImportedMotor::read(&bev.get("em", origin)?, origin)?;
+    let battery = ImportedBattery::read(&bev.get("res", origin)?, origin, &mut notes)?;
+    let aux_w = root
+        .get("pwr_aux_base_watts", origin)?
+        .num(origin)?
+        .max(0.0);
+    let vehicle = mapped_vehicle(name, &chassis, eta_tx, motor, battery, aux_w, &mut notes);
+    vehicle.validate_as_import(origin)?;
+    Ok(Imported { vehicle, notes })
+}
 
-    // Motor: peak output power and the efficiency table by output power share.
-    let p_em_w = em.get("pwr_out_max_watts", origin)?.positive(origin)?;
-    let ach = em.get("eff_interp_achieved", origin)?;
-    let data = ach.get("data", origin)?;
-    let grid = data.get("grid", origin)?;
-    let grid0 = grid
+/// What the importer takes from FASTSim's `chassis` and the vehicle's mass.
+struct ImportedChassis {
+    mass_kg: f64,
+    wheel_radius_m: f64,
+    rotating_mass_factor: f64,
+    /// Wheel–road friction coefficient.
+    mu: f64,
+    /// FASTSim's traction limit, N.
+    traction_limit_n: f64,
+    rolling_coefficient: f64,
+    drag_coefficient: f64,
+    frontal_area_m2: f64,
+}
+
+impl ImportedChassis {
+    fn read(root: &Node<'_>, origin: &str, notes: &mut Vec<String>) -> Result<Self, SimError> {
+        let ch = root.get("chassis", origin)?;
+        // Mass: FASTSim's vehicle mass is the total every force uses.
+        let mass_kg = root.get("mass_kilograms", origin)?.positive(origin)?;
+        let r = ch.get("wheel_radius_meters", origin)?.positive(origin)?;
+        let inertia = ch
+            .get("wheel_inertia_kilogram_square_meters", origin)?
+            .num(origin)?
+            .max(0.0);
+        let wheels = ch.get("num_wheels", origin)?.num(origin)?.max(0.0);
+        // FASTSim adds ½·n·I·((v/r)² − (v₀/r)²)/dt to the tractive power: a mass of n·I/r².
+        let delta = 1.0 + wheels * inertia / (r * r * mass_kg);
+        notes.push(format!(
+            "rotating_mass_factor {delta:.5} = 1 + {wheels} wheels × {inertia} kg·m² / ({r} m)² / {mass_kg} kg"
+        ));
+        // Traction limit as FASTSim computes it: μ·f_drive·m·g / (1 + h·μ/L), its cg height
+        // signed by the drive axle.
+        let mu = ch.get("wheel_fric_coef", origin)?.positive(origin)?;
+        let f_drive = ch.get("drive_axle_weight_frac", origin)?.positive(origin)?;
+        let h = ch.get("cg_height_meters", origin)?.num(origin)?;
+        let l = ch.get("wheel_base_meters", origin)?.positive(origin)?;
+        let f_trac_n = mu * f_drive * mass_kg * FASTSIM_GRAVITY_MPS2 / (1.0 + h * mu / l);
+        Ok(Self {
+            mass_kg,
+            wheel_radius_m: r,
+            rotating_mass_factor: delta,
+            mu,
+            traction_limit_n: f_trac_n,
+            rolling_coefficient: ch.get("wheel_rr_coef", origin)?.num(origin)?,
+            drag_coefficient: ch.get("drag_coef", origin)?.num(origin)?,
+            frontal_area_m2: ch
+                .get("frontal_area_square_meters", origin)?
+                .positive(origin)?,
+        })
+    }
+}
+
+/// FASTSim's motor (`em`): peak output power and the efficiency table by output power share.
+struct ImportedMotor {
+    peak_power_w: f64,
+    fractions: Vec<f64>,
+    efficiencies: Vec<f64>,
+    interpolation: Interpolation,
+    regen_efficiency: f64,
+}
+
+impl ImportedMotor {
+    fn read(em: &Node<'_>, origin: &str) -> Result<Self, SimError> {
+        let peak_power_w = em.get("pwr_out_max_watts", origin)?.positive(origin)?;
+        let ach = em.get("eff_interp_achieved", origin)?;
+        let data = ach.get("data", origin)?;
+        let grid = data.get("grid", origin)?;
+        let grid0 = grid
+            .value
+            .as_sequence()
+            .and_then(|s| s.first())
+            .map(|v| Node {
+                path: format!("{}[0]", grid.path),
+                value: v,
+            })
+            .ok_or_else(|| {
+                import_err(origin, format!("`{}` is not a list of one axis", grid.path))
+            })?;
+        let fractions = grid0.nums(origin)?;
+        let efficiencies = data.get("values", origin)?.nums(origin)?;
+        let strategy = ach.get("strategy", origin)?;
+        let interpolation = if strategy.value.as_str() == Some("Linear") {
+            Interpolation::Linear
+        } else if strategy
+            .opt("Step")
+            .is_some_and(|s| s.value.as_str() == Some("Lower"))
+        {
+            Interpolation::StepLower
+        } else {
+            return Err(import_err(
+                origin,
+                format!(
+                    "`{}`: only `Linear` and `Step: Lower` are supported",
+                    strategy.path
+                ),
+            ));
+        };
+        Ok(Self {
+            peak_power_w,
+            regen_efficiency: efficiencies.first().copied().unwrap_or(1.0),
+            fractions,
+            efficiencies,
+            interpolation,
+        })
+    }
+}
+
+/// FASTSim's battery (`res`).
+struct ImportedBattery {
+    energy_j: f64,
+    peak_power_w: f64,
+    soc_min: f64,
+    soc_max: f64,
+    mass_kg: f64,
+    /// A constant one-way efficiency, or efficiencies by C-rate.
+    efficiency: Option<f64>,
+    c_rates_per_h: Option<Vec<f64>>,
+    efficiency_by_c_rate: Option<Vec<f64>>,
+}
+
+impl ImportedBattery {
+    fn read(res: &Node<'_>, origin: &str, notes: &mut Vec<String>) -> Result<Self, SimError> {
+        let eff = res.get("eff_interp", origin)?;
+        let (efficiency, c_rates_per_h, efficiency_by_c_rate) = if let Some(c) = eff.opt("Constant")
+        {
+            (Some(c.positive(origin)?), None, None)
+        } else if let Some(ct) = eff.opt("CRateTemperature") {
+            let (rates, at_t) = c_rate_column(res, &ct, origin, notes)?;
+            (None, Some(rates), Some(at_t))
+        } else {
+            return Err(import_err(
+                origin,
+                format!(
+                    "`{}`: only `Constant` and `CRateTemperature` are supported",
+                    eff.path
+                ),
+            ));
+        };
+        Ok(Self {
+            energy_j: res
+                .get("energy_capacity_joules", origin)?
+                .positive(origin)?,
+            peak_power_w: res.get("pwr_out_max_watts", origin)?.positive(origin)?,
+            soc_min: res.get("min_soc", origin)?.num(origin)?,
+            soc_max: res.get("max_soc", origin)?.num(origin)?,
+            mass_kg: res
+                .opt("mass_kilograms")
+                .and_then(|m| m.value.as_f64())
+                .filter(|m| *m > 0.0)
+                .unwrap_or(1.0),
+            efficiency,
+            c_rates_per_h,
+            efficiency_by_c_rate,
+        })
+    }
+}
+
+/// A table over C-rate × temperature: FASTSim starts the pack at its thermal state's
+/// temperature and, on these cycles, it stays within 0.2 K of it, so the column there
+/// (C-rates, efficiencies).
+fn c_rate_column(
+    res: &Node<'_>,
+    ct: &Node<'_>,
+    origin: &str,
+    notes: &mut Vec<String>,
+) -> Result<(Vec<f64>, Vec<f64>), SimError> {
+    let t_k = res
+        .opt("thrml")
+        .and_then(|t| t.opt("RESLumpedThermal"))
+        .and_then(|t| t.opt("state"))
+        .and_then(|s| s.opt("temperature_kelvin"))
+        .map(|n| n.num(origin))
+        .transpose()?
+        .unwrap_or(295.15);
+    let t_c = t_k - 273.15;
+    let d = ct.get("data", origin)?;
+    let g = d.get("grid", origin)?;
+    let axes = g
         .value
         .as_sequence()
-        .and_then(|s| s.first())
-        .map(|v| Node {
-            path: format!("{}[0]", grid.path),
-            value: v,
-        })
-        .ok_or_else(|| import_err(origin, format!("`{}` is not a list of one axis", grid.path)))?;
-    let fractions = grid0.nums(origin)?;
-    let effs = data.get("values", origin)?.nums(origin)?;
-    let strategy = ach.get("strategy", origin)?;
-    let interp = if strategy.value.as_str() == Some("Linear") {
-        Interpolation::Linear
-    } else if strategy
-        .opt("Step")
-        .is_some_and(|s| s.value.as_str() == Some("Lower"))
-    {
-        Interpolation::StepLower
-    } else {
-        return Err(import_err(
-            origin,
-            format!(
-                "`{}`: only `Linear` and `Step: Lower` are supported",
-                strategy.path
-            ),
-        ));
-    };
-    let regen_eff = effs.first().copied().unwrap_or(1.0);
-
-    // Battery.
-    let e_j = res
-        .get("energy_capacity_joules", origin)?
-        .positive(origin)?;
-    let p_res_w = res.get("pwr_out_max_watts", origin)?.positive(origin)?;
-    let soc_min = res.get("min_soc", origin)?.num(origin)?;
-    let soc_max = res.get("max_soc", origin)?.num(origin)?;
-    let eff = res.get("eff_interp", origin)?;
-    let (battery_efficiency, c_rates, c_effs) = if let Some(c) = eff.opt("Constant") {
-        (Some(c.positive(origin)?), None, None)
-    } else if let Some(ct) = eff.opt("CRateTemperature") {
-        // A table over C-rate × temperature; FASTSim starts the pack at its thermal state's
-        // temperature and, on these cycles, it stays within 0.2 K of it: the column there.
-        let t_k = res
-            .opt("thrml")
-            .and_then(|t| t.opt("RESLumpedThermal"))
-            .and_then(|t| t.opt("state"))
-            .and_then(|s| s.opt("temperature_kelvin"))
-            .map(|n| n.num(origin))
-            .transpose()?
-            .unwrap_or(295.15);
-        let t_c = t_k - 273.15;
-        let d = ct.get("data", origin)?;
-        let g = d.get("grid", origin)?;
-        let axes = g
-            .value
-            .as_sequence()
-            .filter(|s| s.len() == 2)
-            .ok_or_else(|| import_err(origin, format!("`{}` is not two axes", g.path)))?;
-        let axis = |i: usize| {
-            Node {
-                path: format!("{}[{i}]", g.path),
-                value: &axes[i],
-            }
-            .nums(origin)
-        };
-        let (rates, temps) = (axis(0)?, axis(1)?);
-        let vals = d.get("values", origin)?;
-        let rows = vals
-            .value
-            .as_sequence()
-            .filter(|s| s.len() == rates.len())
-            .ok_or_else(|| {
-                import_err(
-                    origin,
-                    format!("`{}` is not {} rows", vals.path, rates.len()),
-                )
-            })?;
-        let mut at_t = Vec::with_capacity(rates.len());
-        for (i, row) in rows.iter().enumerate() {
-            let row = Node {
-                path: format!("{}[{i}]", vals.path),
-                value: row,
-            }
-            .nums(origin)?;
-            if row.len() != temps.len() {
-                return Err(import_err(
-                    origin,
-                    format!(
-                        "`{}[{i}]` has {} values, not {}",
-                        vals.path,
-                        row.len(),
-                        temps.len()
-                    ),
-                ));
-            }
-            at_t.push(Table::new(&temps, &row).at(t_c, Interpolation::Linear));
+        .filter(|s| s.len() == 2)
+        .ok_or_else(|| import_err(origin, format!("`{}` is not two axes", g.path)))?;
+    let axis = |i: usize| {
+        Node {
+            path: format!("{}[{i}]", g.path),
+            value: &axes[i],
         }
-        notes.push(format!(
-            "battery efficiency by C-rate at the pack's starting {t_c:.2} °C (FASTSim's table is by C-rate and temperature)"
-        ));
-        (None, Some(rates), Some(at_t))
-    } else {
-        return Err(import_err(
-            origin,
-            format!(
-                "`{}`: only `Constant` and `CRateTemperature` are supported",
-                eff.path
-            ),
-        ));
+        .nums(origin)
     };
+    let (rates, temps) = (axis(0)?, axis(1)?);
+    let vals = d.get("values", origin)?;
+    let rows = vals
+        .value
+        .as_sequence()
+        .filter(|s| s.len() == rates.len())
+        .ok_or_else(|| {
+            import_err(
+                origin,
+                format!("`{}` is not {} rows", vals.path, rates.len()),
+            )
+        })?;
+    let mut at_t = Vec::with_capacity(rates.len());
+    for (i, row) in rows.iter().enumerate() {
+        let row = Node {
+            path: format!("{}[{i}]", vals.path),
+            value: row,
+        }
+        .nums(origin)?;
+        if row.len() != temps.len() {
+            return Err(import_err(
+                origin,
+                format!(
+                    "`{}[{i}]` has {} values, not {}",
+                    vals.path,
+                    row.len(),
+                    temps.len()
+                ),
+            ));
+        }
+        at_t.push(Table::new(&temps, &row).at(t_c, Interpolation::Linear));
+    }
+    notes.push(format!(
+        "battery efficiency by C-rate at the pack's starting {t_c:.2} °C (FASTSim's table is by C-rate and temperature)"
+    ));
+    Ok((rates, at_t))
+}
 
-    // Traction limit as FASTSim computes it: μ·f_drive·m·g / (1 + h·μ/L), its cg height
-    // signed by the drive axle.
-    let mu = ch.get("wheel_fric_coef", origin)?.positive(origin)?;
-    let f_drive = ch.get("drive_axle_weight_frac", origin)?.positive(origin)?;
-    let h = ch.get("cg_height_meters", origin)?.num(origin)?;
-    let l = ch.get("wheel_base_meters", origin)?.positive(origin)?;
-    let f_trac_n = mu * f_drive * mass_kg * FASTSIM_GRAVITY_MPS2 / (1.0 + h * mu / l);
+/// The drivecycle vehicle the FASTSim parts map onto.
+fn mapped_vehicle(
+    name: String,
+    ch: &ImportedChassis,
+    eta_tx: f64,
+    motor: ImportedMotor,
+    battery: ImportedBattery,
+    aux_w: f64,
+    notes: &mut Vec<String>,
+) -> Vehicle {
+    let r = ch.wheel_radius_m;
     // A 1:1 drive: the motor turns with the wheels, its peak torque is the traction limit.
-    let peak_torque_nm = f_trac_n * r / eta_tx;
+    let peak_torque_nm = ch.traction_limit_n * r / eta_tx;
     let w_top = IMPORT_TOP_SPEED_KMH / 3.6 / r;
-    let base_rpm = p_em_w / peak_torque_nm / RADPS_PER_RPM;
+    let base_rpm = motor.peak_power_w / peak_torque_nm / RADPS_PER_RPM;
     let max_rpm = (w_top / RADPS_PER_RPM).max(base_rpm * 1.01);
     notes.push(format!(
-        "peak torque {peak_torque_nm:.1} N·m at the wheels = FASTSim's traction limit {f_trac_n:.0} N × {r} m / {eta_tx}"
+        "peak torque {peak_torque_nm:.1} N·m at the wheels = FASTSim's traction limit {:.0} N × {r} m / {eta_tx}",
+        ch.traction_limit_n
     ));
-
     // 0.029 × 100 is 2.9000000000000004 in binary: round the shares to 1e-9 % for the file.
     let pct = |x: f64| (x * 1e11).round() / 1e9;
     let v_nom = IMPORT_PACK_VOLTAGE_V;
-    let capacity_ah = e_j / 3600.0 / v_nom;
-    let i_max = p_res_w / v_nom;
-    let rr = ch.get("wheel_rr_coef", origin)?.num(origin)?;
-    let vehicle = Vehicle {
+    let i_max = battery.peak_power_w / v_nom;
+    Vehicle {
         name: format!("{name} (FASTSim 3)"),
         mass: Mass {
-            curb_kg: mass_kg,
+            curb_kg: ch.mass_kg,
             driver_kg: 0.0,
             payload_kg: 0.0,
-            rotating_mass_factor: delta,
+            rotating_mass_factor: ch.rotating_mass_factor,
         },
         body: Body {
-            drag_coefficient: ch.get("drag_coef", origin)?.num(origin)?,
+            drag_coefficient: ch.drag_coefficient,
             air_density_kg_m3: FASTSIM_AIR_DENSITY_KG_M3,
-            frontal_area_m2: Some(
-                ch.get("frontal_area_square_meters", origin)?
-                    .positive(origin)?,
-            ),
+            frontal_area_m2: Some(ch.frontal_area_m2),
             width_m: None,
             height_m: None,
             area_factor: None,
         },
         road: Road {
             // FASTSim's rolling power uses g = 9.8; drivecycle's 9.80665.
-            rolling_coefficient: rr * FASTSIM_GRAVITY_MPS2 / crate::GRAVITY_MPS2,
+            rolling_coefficient: ch.rolling_coefficient * FASTSIM_GRAVITY_MPS2
+                / crate::GRAVITY_MPS2,
             grade_pct: 0.0,
-            adhesion_coefficient: mu.min(1.5),
+            adhesion_coefficient: ch.mu.min(1.5),
         },
         wheel: Wheel { radius_m: r },
         gearbox: Gearbox {
@@ -711,7 +813,7 @@ pub fn import_fastsim_yaml(text: &str, origin: &str) -> Result<Imported, SimErro
         },
         motor: Motor {
             peak_torque_nm,
-            peak_power_kw: p_em_w / 1000.0,
+            peak_power_kw: motor.peak_power_w / 1000.0,
             base_speed_rpm: base_rpm,
             max_speed_rpm: max_rpm,
             k_c_w_per_nm2: 0.0,
@@ -724,33 +826,26 @@ pub fn import_fastsim_yaml(text: &str, origin: &str) -> Result<Imported, SimErro
             efficiency_map: None,
         },
         battery: Battery {
-            soc_min_pct: pct(soc_min),
-            soc_max_pct: pct(soc_max),
+            soc_min_pct: pct(battery.soc_min),
+            soc_max_pct: pct(battery.soc_max),
             // FASTSim starts a battery-electric vehicle full.
-            soc_start_pct: pct(soc_max),
+            soc_start_pct: pct(battery.soc_max),
             cells: None,
             pack: Some(Pack {
                 voltage_v: v_nom,
-                capacity_ah,
+                capacity_ah: battery.energy_j / 3600.0 / v_nom,
                 // Not used with the [fastsim] battery; a value the validation accepts.
                 resistance_ohm: 1e-3,
                 max_discharge_current_a: i_max,
                 max_charge_current_a: i_max,
-                mass_kg: res
-                    .opt("mass_kilograms")
-                    .and_then(|m| m.value.as_f64())
-                    .filter(|m| *m > 0.0)
-                    .unwrap_or(1.0),
+                mass_kg: battery.mass_kg,
             }),
             ocv: None,
             resistance: None,
             thermal: None,
         },
         aux: Aux {
-            power_w: root
-                .get("pwr_aux_base_watts", origin)?
-                .num(origin)?
-                .max(0.0),
+            power_w: aux_w,
             hvac_temperature_c: None,
             hvac_power_w: None,
         },
@@ -767,24 +862,22 @@ pub fn import_fastsim_yaml(text: &str, origin: &str) -> Result<Imported, SimErro
         },
         limits: Limits {
             mode: LimitMode::Enforce,
-            max_discharge_power_kw: Some(p_res_w / 1000.0),
-            max_charge_power_kw: Some(p_res_w / 1000.0),
+            max_discharge_power_kw: Some(battery.peak_power_w / 1000.0),
+            max_charge_power_kw: Some(battery.peak_power_w / 1000.0),
         },
         solver: Solver::default(),
         ambient: Default::default(),
         axles: None,
         fastsim: Some(FastsimModel {
-            motor_output_power_fraction: fractions,
-            motor_efficiency: effs,
-            motor_efficiency_interpolation: interp,
-            motor_regen_efficiency: regen_eff,
-            battery_efficiency,
-            battery_c_rate_per_h: c_rates,
-            battery_efficiency_by_c_rate: c_effs,
+            motor_output_power_fraction: motor.fractions,
+            motor_efficiency: motor.efficiencies,
+            motor_efficiency_interpolation: motor.interpolation,
+            motor_regen_efficiency: motor.regen_efficiency,
+            battery_efficiency: battery.efficiency,
+            battery_c_rate_per_h: battery.c_rates_per_h,
+            battery_efficiency_by_c_rate: battery.efficiency_by_c_rate,
         }),
-    };
-    vehicle.validate_as_import(origin)?;
-    Ok(Imported { vehicle, notes })
+    }
 }
 
 impl Vehicle {
