@@ -85,25 +85,7 @@ fn speed_color(f: f64) -> RGBColor {
 pub fn route_map(c: &RouteMap<'_>) -> Result<Svg, ReportError> {
     check_lengths(c.title, "longitude", c.lat_deg, c.lon_deg)?;
     check_lengths(c.title, "speed", c.lat_deg, c.speed_kmh)?;
-    let pts: Vec<(f64, f64, f64)> = c
-        .lat_deg
-        .iter()
-        .zip(c.lon_deg)
-        .zip(c.speed_kmh)
-        .filter(|((la, lo), v)| {
-            la.is_finite() && lo.is_finite() && v.is_finite() && la.abs() <= 90.0
-        })
-        .map(|((&la, &lo), &v)| (la, lo, v))
-        .collect();
-    // A standing receiver's fixes wander by metres and would draw stars at every stop; the line
-    // keeps the points where the vehicle moves (and the ends).
-    let last_i = pts.len().saturating_sub(1);
-    let pts: Vec<(f64, f64, f64)> = pts
-        .iter()
-        .enumerate()
-        .filter(|&(i, p)| i == 0 || i == last_i || p.2 >= STANDING_KMH)
-        .map(|(_, p)| *p)
-        .collect();
+    let pts = moving_points(c);
     let no_data = || ReportError::NoData {
         chart: c.title.to_string(),
     };
@@ -202,46 +184,72 @@ pub fn route_map(c: &RouteMap<'_>) -> Result<Svg, ReportError> {
                 + Circle::new((0, 0), 7, WHITE.stroke_width(2))),
         )?;
 
-        // Colour bar: speed from 0 (bottom) to the maximum (top).
-        let (_, bh) = bar_area.dim_in_pixel();
-        let (top, bottom) = (16i32, bh as i32 - 64);
-        let x0 = 14i32;
-        let n = 64;
-        for j in 0..n {
-            // One pixel of overlap so no seam shows between the steps.
-            let y1 = bottom - (bottom - top) * j / n + 1;
-            let y0 = bottom - (bottom - top) * (j + 1) / n;
-            bar_area.draw(&Rectangle::new(
-                [(x0, y0), (x0 + 18, y1)],
-                speed_color((j as f64 + 0.5) / n as f64).filled(),
-            ))?;
-        }
+        color_bar(&bar_area, v_max)
+    })
+}
+
+/// The route's points with a position and speed (latitude, longitude, km/h). A standing
+/// receiver's fixes wander by metres and would draw stars at every stop: the line keeps the
+/// points where the vehicle moves, and the ends.
+fn moving_points(c: &RouteMap<'_>) -> Vec<(f64, f64, f64)> {
+    let pts: Vec<(f64, f64, f64)> = c
+        .lat_deg
+        .iter()
+        .zip(c.lon_deg)
+        .zip(c.speed_kmh)
+        .filter(|((la, lo), v)| {
+            la.is_finite() && lo.is_finite() && v.is_finite() && la.abs() <= 90.0
+        })
+        .map(|((&la, &lo), &v)| (la, lo, v))
+        .collect();
+    let last_i = pts.len().saturating_sub(1);
+    pts.iter()
+        .enumerate()
+        .filter(|&(i, p)| i == 0 || i == last_i || p.2 >= STANDING_KMH)
+        .map(|(_, p)| *p)
+        .collect()
+}
+
+/// The colour bar beside the map: speed from 0 (bottom) to `v_max` (top), km/h.
+fn color_bar(bar_area: &super::Area<'_>, v_max: f64) -> super::DrawResult {
+    let (_, bh) = bar_area.dim_in_pixel();
+    let (top, bottom) = (16i32, bh as i32 - 64);
+    let x0 = 14i32;
+    let n = 64;
+    for j in 0..n {
+        // One pixel of overlap so no seam shows between the steps.
+        let y1 = bottom - (bottom - top) * j / n + 1;
+        let y0 = bottom - (bottom - top) * (j + 1) / n;
         bar_area.draw(&Rectangle::new(
-            [(x0, top), (x0 + 18, bottom)],
+            [(x0, y0), (x0 + 18, y1)],
+            speed_color((j as f64 + 0.5) / n as f64).filled(),
+        ))?;
+    }
+    bar_area.draw(&Rectangle::new(
+        [(x0, top), (x0 + 18, bottom)],
+        MUTED.stroke_width(1),
+    ))?;
+    let step = nice_step(v_max / 4.0);
+    let mut v = 0.0;
+    while v <= v_max * (1.0 + 1e-9) {
+        let y = bottom - ((bottom - top) as f64 * v / v_max).round() as i32;
+        bar_area.draw(&PathElement::new(
+            vec![(x0 + 18, y), (x0 + 23, y)],
             MUTED.stroke_width(1),
         ))?;
-        let step = nice_step(v_max / 4.0);
-        let mut v = 0.0;
-        while v <= v_max * (1.0 + 1e-9) {
-            let y = bottom - ((bottom - top) as f64 * v / v_max).round() as i32;
-            bar_area.draw(&PathElement::new(
-                vec![(x0 + 18, y), (x0 + 23, y)],
-                MUTED.stroke_width(1),
-            ))?;
-            bar_area.draw(&Text::new(
-                tick(v),
-                (x0 + 27, y),
-                text_style(TICK_PX, MUTED).pos(Pos::new(HPos::Left, VPos::Center)),
-            ))?;
-            v += step;
-        }
         bar_area.draw(&Text::new(
-            "km/h",
-            (x0 + 9, bottom + 22),
-            text_style(LABEL_PX, INK).pos(Pos::new(HPos::Center, VPos::Top)),
+            tick(v),
+            (x0 + 27, y),
+            text_style(TICK_PX, MUTED).pos(Pos::new(HPos::Left, VPos::Center)),
         ))?;
-        Ok(())
-    })
+        v += step;
+    }
+    bar_area.draw(&Text::new(
+        "km/h",
+        (x0 + 9, bottom + 22),
+        text_style(LABEL_PX, INK).pos(Pos::new(HPos::Center, VPos::Top)),
+    ))?;
+    Ok(())
 }
 
 /// A round tick step (1, 2 or 5 × 10ⁿ) close to `raw`.
