@@ -212,10 +212,6 @@ const KNOWN_MISSES: &[(&str, &str)] = &[
         "reference/track/trackfilter_segment.csv",
         "no time column; its ~csv.gpx sibling has times",
     ),
-    (
-        "reference/track/utm_subsecond_track.csv",
-        "UTM grid columns, no latitude/longitude",
-    ),
 ];
 
 /// What one file gave.

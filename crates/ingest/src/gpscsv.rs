@@ -110,10 +110,18 @@ pub enum Field {
     LonHemisphere,
     /// Offset of local time from UTC (`+02:00`, `-6`), for loggers that write local time.
     UtcOffset,
+    /// UTM zone number (1–60), optionally with its latitude band letter (`31N`).
+    UtmZone,
+    /// UTM latitude band letter (`C`–`X`; `N` and after are north of the equator).
+    UtmBand,
+    /// UTM easting, m (with `UtmZone` and `Northing`, in place of latitude and longitude).
+    Easting,
+    /// UTM northing, m.
+    Northing,
 }
 
 /// How many [`Field`]s there are (the size of a layout's column table).
-const N_FIELDS: usize = 15;
+const N_FIELDS: usize = 19;
 
 impl FromStr for Field {
     type Err = IngestError;
@@ -134,12 +142,17 @@ impl FromStr for Field {
             "ns" | "n_s" | "lat_hemisphere" => Field::LatHemisphere,
             "ew" | "e_w" | "lon_hemisphere" => Field::LonHemisphere,
             "utc_offset" | "utcofst" => Field::UtcOffset,
+            "utm_zone" | "zone" => Field::UtmZone,
+            "utm_band" | "band" => Field::UtmBand,
+            "easting" => Field::Easting,
+            "northing" => Field::Northing,
             _ => {
                 return Err(IngestError::BadOption {
                     option: "col".into(),
                     message: format!(
                         "`{s}` is not a field; expected time, date, lat, lon, alt, speed, \
-                         course, fix, hdop, eph, sats, vehicle, ns, ew or utc_offset"
+                         course, fix, hdop, eph, sats, vehicle, ns, ew, utc_offset, utm_zone, \
+                         utm_band, easting or northing"
                     ),
                 })
             }
@@ -239,6 +252,11 @@ fn guess(name: &str) -> Option<(Field, Option<SpeedUnit>)> {
         "n_s" | "ns" | "lat_hemisphere" | "lat_ref" | "latitude_ref" => Field::LatHemisphere,
         "e_w" | "ew" | "lon_hemisphere" | "lon_ref" | "longitude_ref" => Field::LonHemisphere,
         "utcofst" | "utc_offset" | "utcoffset" | "tz_offset" => Field::UtcOffset,
+        // GPSBabel's unicsv writes UTM as utm_z, utm_c (the band letter), utm_e, utm_n.
+        "utm_z" | "utm_zone" => Field::UtmZone,
+        "utm_c" | "utm_band" | "utm_letter" => Field::UtmBand,
+        "utm_e" | "easting" | "utm_easting" | "easting_m" => Field::Easting,
+        "utm_n" | "northing" | "utm_northing" | "northing_m" => Field::Northing,
         "alt" | "altitude" | "ele" | "elevation" | "alt_m" | "altitude_m" | "height"
         | "altitude_msl_m" | "elevation_m" | "alt_msl" => Field::Alt,
         "course" | "heading" | "bearing" | "cog" | "track" | "direction" | "course_deg"
@@ -1284,13 +1302,17 @@ fn resolve(first: &[String], has_header: bool, opts: &CsvOptions) -> Result<Layo
         }
         l.cols.insert(m.field, c);
     }
+    // A UTM grid position stands in for latitude and longitude.
+    let utm = [Field::UtmZone, Field::Easting, Field::Northing]
+        .iter()
+        .all(|f| l.cols.contains_key(f));
     let missing: Vec<&str> = [
         (Field::Lat, "lat"),
         (Field::Lon, "lon"),
         (Field::Time, "time"),
     ]
     .iter()
-    .filter(|(f, _)| !l.cols.contains_key(f))
+    .filter(|(f, _)| !l.cols.contains_key(f) && !(utm && *f != Field::Time))
     .map(|(_, n)| *n)
     .collect();
     if !missing.is_empty() {
@@ -1543,6 +1565,11 @@ fn parse_row(rec: &csv::ByteRecord, l: &Layout) -> Result<(Fix, bool), (usize, S
             fix.lon_deg = v;
         }
     }
+    if l.col(Field::Lat).is_none() {
+        if let Some((la, lo)) = utm_position(rec, l)? {
+            (fix.lat_deg, fix.lon_deg) = (la, lo);
+        }
+    }
     if let Some(v) = l.col(Field::Alt).and_then(|c| plain_number(rec, c)) {
         let k = if l.px4_int { 1e-3 } else { 1.0 };
         fix.alt_m = Some(v * k).filter(|v| v.is_finite());
@@ -1636,6 +1663,63 @@ fn parse_row(rec: &csv::ByteRecord, l: &Layout) -> Result<(Fix, bool), (usize, S
     Ok((fix, cell_unit))
 }
 
+/// Latitude and longitude, degrees, from a row's UTM zone, band letter, easting and northing
+/// (WGS 84); `None` when the row has no position (empty cells).
+fn utm_position(rec: &csv::ByteRecord, l: &Layout) -> Result<Option<(f64, f64)>, (usize, String)> {
+    let (Some(zc), Some(ec), Some(nc)) = (
+        l.col(Field::UtmZone),
+        l.col(Field::Easting),
+        l.col(Field::Northing),
+    ) else {
+        return Ok(None);
+    };
+    let zone = cell(rec, zc)?;
+    let (e, n) = (cell(rec, ec)?, cell(rec, nc)?);
+    if zone.is_empty() || e.is_empty() || n.is_empty() {
+        return Ok(None);
+    }
+    // `31` beside a band column, or `31N` in one cell.
+    let digits = zone.bytes().take_while(u8::is_ascii_digit).count();
+    let zone_no: u8 = zone[..digits]
+        .parse()
+        .ok()
+        .filter(|z| (1..=60).contains(z))
+        .ok_or_else(|| (zc, format!("`{zone}` is not a UTM zone (1–60, e.g. 31 or 31N)")))?;
+    let band = match (zone[digits..].trim(), l.col(Field::UtmBand)) {
+        (b, _) if !b.is_empty() => (zc, b.to_string()),
+        ("", Some(bc)) => (bc, cell(rec, bc)?.to_string()),
+        _ => {
+            return Err((
+                zc,
+                format!("`{zone}`: a UTM zone without its latitude band letter (C–X)"),
+            ))
+        }
+    };
+    let letter = match band.1.to_ascii_uppercase().as_str() {
+        b if b.len() == 1 && ("C"..="X").contains(&b) && b != "I" && b != "O" => {
+            b.chars().next().unwrap_or('N')
+        }
+        _ => {
+            return Err((
+                band.0,
+                format!("`{}` is not a UTM latitude band letter (C–X)", band.1),
+            ))
+        }
+    };
+    let metres = |c: usize, s: &str| match num(s) {
+        Ok(Some(v)) => Ok(v),
+        Ok(None) | Err(_) => Err((c, format!("`{s}` is not a number of metres"))),
+    };
+    let (e_m, n_m) = (metres(ec, e)?, metres(nc, n)?);
+    use utm::WSG84ToLatLonError as E;
+    utm::wsg84_utm_to_lat_lon(e_m, n_m, zone_no, letter)
+        .map(Some)
+        .map_err(|err| match err {
+            E::NorthingOutOfRange => (nc, format!("northing {n_m} m is outside 0–10 000 000 m")),
+            _ => (ec, format!("easting {e_m} m is outside 100 000–1 000 000 m")),
+        })
+}
+
 /// A fix-status cell as a PX4 fix type (see docs/ingest.md for the words and where they come
 /// from); `None` where the logger says it does not know.
 fn parse_fix(s: &str, l: &Layout) -> Result<Option<u8>, String> {
@@ -1694,6 +1778,17 @@ fn parse_date(s: &str) -> Result<NaiveDate, String> {
             return Ok(d);
         }
     }
+    // Slashes with the year last are month/day/year, as GPSBabel's unicsv reads them; a first
+    // part above 12 is a day/month/year date, which this rule would misread: an error.
+    if let Ok(d) = NaiveDate::parse_from_str(s, "%m/%d/%Y") {
+        return Ok(d);
+    }
+    if NaiveDate::parse_from_str(s, "%d/%m/%Y").is_ok() {
+        return Err(format!(
+            "`{s}` is day/month/year; a date with slashes and the year last is read \
+             month/day/year (as GPSBabel reads it): write it as YYYY-MM-DD or DD.MM.YYYY"
+        ));
+    }
     // Six digits: YYMMDD as the Columbus V-900 and its kin write it.
     if s.len() == 6 && s.bytes().all(|b| b.is_ascii_digit()) {
         if let Ok(d) = NaiveDate::parse_from_str(s, "%y%m%d") {
@@ -1701,7 +1796,7 @@ fn parse_date(s: &str) -> Result<NaiveDate, String> {
         }
     }
     Err(format!(
-        "`{s}` is not a date (expected YYYY-MM-DD, YYYY/MM/DD, DD.MM.YYYY or YYMMDD)"
+        "`{s}` is not a date (expected YYYY-MM-DD, YYYY/MM/DD, DD.MM.YYYY, MM/DD/YYYY or YYMMDD)"
     ))
 }
 

@@ -438,3 +438,63 @@ fn streams_equal_slices() {
     assert_eq!(streamed.len(), 154);
     assert_eq!(streamed, whole);
 }
+
+/// GPSBabel's unicsv UTM columns (`utm_z,utm_c,utm_e,utm_n`) with US month/day/year dates:
+/// the positions against GPSBabel's own conversion of the same file (its `~csv` sibling,
+/// latitude and longitude to 6 decimals), and the speed the file's comment gives (10 m in
+/// 0.2 s: 50 m/s on the ground, 50.02 m/s once the 0.9996 grid scale is undone).
+#[test]
+fn utm_columns_give_gpsbabel_s_positions() {
+    let Some((c, cn)) = corpus("track/utm_subsecond_track.csv") else {
+        return;
+    };
+    let Some((g, gn)) = corpus("track/utm_subsecond_track~csv.csv") else {
+        return;
+    };
+    let ours = csv1(&c, &cn).fixes;
+    let theirs = csv1(&g, &gn).fixes;
+    assert_eq!(ours.len(), theirs.len());
+    for (a, b) in ours.iter().zip(&theirs) {
+        assert!((a.lat_deg - b.lat_deg).abs() <= 5e-7, "{a:?} {b:?}");
+        assert!((a.lon_deg - b.lon_deg).abs() <= 5e-7, "{a:?} {b:?}");
+        assert_eq!(a.time_s, b.time_s);
+    }
+    // By hand, on the equator in zone 31 (central meridian 3° E): 50 m west of the meridian on
+    // the grid is 50 / 0.9996 m on the ground, 1° of longitude 111 319.49 m there:
+    // 3 − 50.02 / 111 319.49 = 2.99955066°.
+    assert!((ours[0].lon_deg - 2.999_550_66).abs() < 1e-8, "{}", ours[0].lon_deg);
+    assert!(ours[0].lat_deg.abs() < 1e-9);
+    // Times: 1/1/2010 is 1 January (month/day/year), 0.2 s apart.
+    assert_eq!(ours[0].utc_s, Some(1_262_304_000.0));
+    assert!((ours[1].time_s - ours[0].time_s - 0.2).abs() < 1e-6);
+}
+
+#[test]
+fn utm_bands_zones_and_bad_cells() {
+    let read = |s: &str| drivecycle_ingest::read_csv(s.as_bytes(), "u.csv", &Default::default());
+    // A zone with its band in one cell; band H is south of the equator (Cape Town, 34H
+    // 261878 E 6243186 N is 33.92487° S 18.42406° E to 1e-5°, the utm crate's own example).
+    let t = read("time,utm_z,utm_e,utm_n\n0,34H,261878,6243186\n1,34H,261880,6243186\n").unwrap();
+    let f = &t[0].fixes[0];
+    assert!((f.lat_deg + 33.924_87).abs() < 3e-5 && (f.lon_deg - 18.424_06).abs() < 3e-5);
+    // Errors name the column and say what was expected.
+    let e = read("time,utm_z,utm_e,utm_n\n0,34,261878,6243186\n").unwrap_err().to_string();
+    assert!(e.contains("utm_z") && e.contains("band letter"), "{e}");
+    let e = read("time,utm_z,utm_c,utm_e,utm_n\n0,34,O,261878,6243186\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("utm_c") && e.contains("not a UTM latitude band"), "{e}");
+    let e = read("time,utm_z,utm_c,utm_e,utm_n\n0,61,H,261878,6243186\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not a UTM zone"), "{e}");
+    let e = read("time,utm_z,utm_c,utm_e,utm_n\n0,34,H,61878,6243186\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("utm_e") && e.contains("easting"), "{e}");
+    // A day/month/year date is an error, not a date read the other way round.
+    let e = read("utc_d,utc_t,lat,lon\n25/12/2010,10:00:00,1,2\n").unwrap_err().to_string();
+    assert!(e.contains("day/month/year"), "{e}");
+    let t = read("utc_d,utc_t,lat,lon\n12/25/2010,10:00:00,1,2\n").unwrap();
+    assert_eq!(t[0].fixes[0].utc_s, Some(1_293_271_200.0));
+}
