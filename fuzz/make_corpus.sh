@@ -59,7 +59,7 @@ for f in "$data"/gps-corpus/reference/*.nmea "$data"/gps/*.nmea "$data"/gps-corp
   put nmea "$f" 40
 done
 for f in "$data"/gps-corpus/reference/*.csv "$data"/gps-corpus/reference/track/*.CSV \
-  "$data"/gps/*.csv "$data"/gps/*.txt; do
+  "$data"/gps-corpus/reference/track/utm_subsecond_track.csv "$data"/gps/*.csv "$data"/gps/*.txt; do
   put gpscsv "$f" 40
 done
 for f in "$shared"/cycles/*.csv; do put cycle_csv "$f" 60; done
