@@ -11,7 +11,8 @@
 //! * no resampled peak above 1.1 × the peak of the kept fixes themselves (`ingest
 //!   --no-resample`: the receiver's speed where it reports one, else the speed between fixes);
 //! * the same track in two formats (a name with `~csv`/`~gpx`…, or a sibling with the same stem
-//!   and another extension) gives the same length within 0.5 %.
+//!   and another extension) gives the same length within 0.5 % (tracks of 100 m or more, as for
+//!   the length target), and a trace from each.
 //!
 //! Files are named with their reasons: those run with an option (`DISTANCE_TRUE`), GPSBabel's
 //! test inputs with timed points but no drive (`NO_DRIVE`), and the misses left
@@ -193,24 +194,12 @@ const KNOWN_MISSES: &[(&str, &str)] = &[
         "0.5 s fixes whose receiver speed integrates 9 % under their chords",
     ),
     (
-        "reference/track/nmea+ms.txt",
-        "a 1 m track: GPS noise against its ~gpx sibling",
-    ),
-    (
-        "reference/track/nmeadatetime.nmea",
-        "a track of under 1 m: noise against its csv sibling",
-    ),
-    (
         "reference/track/trackfilter_merge~gpx.gpx",
         "a filter's output, not the same track as its input",
     ),
     (
         "reference/track/trackfilter_trk2seg~gpx.gpx",
         "a filter's output, not the same track as its input",
-    ),
-    (
-        "reference/track/trackfilter_segment.csv",
-        "no time column; its ~csv.gpx sibling has times",
     ),
 ];
 
@@ -562,7 +551,8 @@ fn every_corpus_file_gives_a_trace_or_a_reason_and_meets_the_targets() {
         let km0 = results[first].km;
         for &i in &with_trace[1..] {
             let km = results[i].km;
-            if km0 > 0.0 && ((km - km0) / km0).abs() > 0.005 {
+            // Under 100 m, as for the length target, 0.5 % is below the GPS noise.
+            if km0.max(km) >= 0.1 && ((km - km0) / km0).abs() > 0.005 {
                 let msg = format!(
                     "{km:.3} km, {:+.1} % from {} ({km0:.3} km) of the same track",
                     (km - km0) / km0 * 100.0,

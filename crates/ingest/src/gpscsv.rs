@@ -254,9 +254,9 @@ fn guess(name: &str) -> Option<(Field, Option<SpeedUnit>)> {
         "utcofst" | "utc_offset" | "utcoffset" | "tz_offset" => Field::UtcOffset,
         // GPSBabel's unicsv writes UTM as utm_z, utm_c (the band letter), utm_e, utm_n.
         "utm_z" | "utm_zone" => Field::UtmZone,
-        "utm_c" | "utm_band" | "utm_letter" => Field::UtmBand,
-        "utm_e" | "easting" | "utm_easting" | "easting_m" => Field::Easting,
-        "utm_n" | "northing" | "utm_northing" | "northing_m" => Field::Northing,
+        "utm_c" | "utm_ch" | "utm_band" | "utm_letter" => Field::UtmBand,
+        "utm_e" | "utm_east" | "easting" | "utm_easting" | "easting_m" => Field::Easting,
+        "utm_n" | "utm_north" | "northing" | "utm_northing" | "northing_m" => Field::Northing,
         "alt" | "altitude" | "ele" | "elevation" | "alt_m" | "altitude_m" | "height"
         | "altitude_msl_m" | "elevation_m" | "alt_msl" => Field::Alt,
         "course" | "heading" | "bearing" | "cog" | "track" | "direction" | "course_deg"
@@ -1684,7 +1684,12 @@ fn utm_position(rec: &csv::ByteRecord, l: &Layout) -> Result<Option<(f64, f64)>,
         .parse()
         .ok()
         .filter(|z| (1..=60).contains(z))
-        .ok_or_else(|| (zc, format!("`{zone}` is not a UTM zone (1–60, e.g. 31 or 31N)")))?;
+        .ok_or_else(|| {
+            (
+                zc,
+                format!("`{zone}` is not a UTM zone (1–60, e.g. 31 or 31N)"),
+            )
+        })?;
     let band = match (zone[digits..].trim(), l.col(Field::UtmBand)) {
         (b, _) if !b.is_empty() => (zc, b.to_string()),
         ("", Some(bc)) => (bc, cell(rec, bc)?.to_string()),
@@ -1716,7 +1721,10 @@ fn utm_position(rec: &csv::ByteRecord, l: &Layout) -> Result<Option<(f64, f64)>,
         .map(Some)
         .map_err(|err| match err {
             E::NorthingOutOfRange => (nc, format!("northing {n_m} m is outside 0–10 000 000 m")),
-            _ => (ec, format!("easting {e_m} m is outside 100 000–1 000 000 m")),
+            _ => (
+                ec,
+                format!("easting {e_m} m is outside 100 000–1 000 000 m"),
+            ),
         })
 }
 

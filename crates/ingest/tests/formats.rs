@@ -462,7 +462,11 @@ fn utm_columns_give_gpsbabel_s_positions() {
     // By hand, on the equator in zone 31 (central meridian 3° E): 50 m west of the meridian on
     // the grid is 50 / 0.9996 m on the ground, 1° of longitude 111 319.49 m there:
     // 3 − 50.02 / 111 319.49 = 2.99955066°.
-    assert!((ours[0].lon_deg - 2.999_550_66).abs() < 1e-8, "{}", ours[0].lon_deg);
+    assert!(
+        (ours[0].lon_deg - 2.999_550_66).abs() < 1e-8,
+        "{}",
+        ours[0].lon_deg
+    );
     assert!(ours[0].lat_deg.abs() < 1e-9);
     // Times: 1/1/2010 is 1 January (month/day/year), 0.2 s apart.
     assert_eq!(ours[0].utc_s, Some(1_262_304_000.0));
@@ -477,13 +481,27 @@ fn utm_bands_zones_and_bad_cells() {
     let t = read("time,utm_z,utm_e,utm_n\n0,34H,261878,6243186\n1,34H,261880,6243186\n").unwrap();
     let f = &t[0].fixes[0];
     assert!((f.lat_deg + 33.924_87).abs() < 3e-5 && (f.lon_deg - 18.424_06).abs() < 3e-5);
+    // GPSBabel's other spelling of the columns, with a date and a time column.
+    let t = read("No,UTM-Zone,UTM-Ch,UTM-East,UTM-North,Date,Time\n1,13,T,500000,4400000,2023-01-01,00:00:00\n")
+        .unwrap();
+    // On zone 13's central meridian (105° W): the longitude is the meridian's.
+    assert!(
+        (t[0].fixes[0].lon_deg + 105.0).abs() < 1e-9,
+        "{:?}",
+        t[0].fixes[0]
+    );
     // Errors name the column and say what was expected.
-    let e = read("time,utm_z,utm_e,utm_n\n0,34,261878,6243186\n").unwrap_err().to_string();
+    let e = read("time,utm_z,utm_e,utm_n\n0,34,261878,6243186\n")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("utm_z") && e.contains("band letter"), "{e}");
     let e = read("time,utm_z,utm_c,utm_e,utm_n\n0,34,O,261878,6243186\n")
         .unwrap_err()
         .to_string();
-    assert!(e.contains("utm_c") && e.contains("not a UTM latitude band"), "{e}");
+    assert!(
+        e.contains("utm_c") && e.contains("not a UTM latitude band"),
+        "{e}"
+    );
     let e = read("time,utm_z,utm_c,utm_e,utm_n\n0,61,H,261878,6243186\n")
         .unwrap_err()
         .to_string();
@@ -493,7 +511,9 @@ fn utm_bands_zones_and_bad_cells() {
         .to_string();
     assert!(e.contains("utm_e") && e.contains("easting"), "{e}");
     // A day/month/year date is an error, not a date read the other way round.
-    let e = read("utc_d,utc_t,lat,lon\n25/12/2010,10:00:00,1,2\n").unwrap_err().to_string();
+    let e = read("utc_d,utc_t,lat,lon\n25/12/2010,10:00:00,1,2\n")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("day/month/year"), "{e}");
     let t = read("utc_d,utc_t,lat,lon\n12/25/2010,10:00:00,1,2\n").unwrap();
     assert_eq!(t[0].fixes[0].utc_s, Some(1_293_271_200.0));
