@@ -685,9 +685,19 @@ mod tests {
         (reversed.first_sample, reversed.last_sample) = (5, 4);
         let mut other_trace = m[0].clone();
         other_trace.trace = 1;
-        for bad in [past_end, reversed, other_trace] {
+        for bad in [past_end, reversed.clone(), other_trace] {
             assert!(join("j", &pop, &[&bad]).is_err(), "{bad:?}");
         }
+        // After a good one too (alone, a reversed trip would also fail as an empty cycle).
+        assert!(join("j", &pop, &[&m[0], &reversed]).is_err());
+        // One sample is a micro-trip (first == last): after another it adds nothing, its
+        // sample being the one they share.
+        let mut one = m[0].clone();
+        one.first_sample = one.last_sample;
+        assert_eq!(
+            join("j", &pop, &[&m[0], &one]).unwrap().len(),
+            join("j", &pop, &[&m[0]]).unwrap().len()
+        );
         // The last sample itself is in range.
         let mut to_end = m[0].clone();
         to_end.last_sample = v.len() - 1;
