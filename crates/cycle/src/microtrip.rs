@@ -571,6 +571,17 @@ mod tests {
     }
 
     #[test]
+    fn groups_of_trips_without_duration_have_no_time_share() {
+        // Time shares are of the trips' total duration; with none, every share is 0, not 0/0.
+        let mut trips = shaped(&[9.0, 18.0]);
+        for m in &mut trips {
+            m.duration_s = 0.0;
+        }
+        let g = Groups::assign(&mut trips, &Grouping::Fixed { groups: 2 }).unwrap();
+        assert!(g.groups.iter().all(|i| i.time_pct == 0.0), "{:?}", g.groups);
+    }
+
+    #[test]
     fn given_edges_in_kmh_make_the_groups() {
         // Speeds 6, 12, 18, 60 km/h against inner edges 10 and 20 km/h: groups 0, 1, 1, 2, the
         // outer edges the population's range.
