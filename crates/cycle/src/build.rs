@@ -1643,6 +1643,21 @@ mod tests {
     use super::*;
     use crate::{Thresholds, KMH_PER_MPS};
 
+    #[test]
+    fn a_method_s_name_is_its_command_line_and_json_name() {
+        let all = [
+            (Method::Random, "random"),
+            (Method::Local, "local"),
+            (Method::Anneal, "anneal"),
+            (Method::Cluster, "cluster"),
+            (Method::Markov, "markov"),
+        ];
+        for (m, want) in all {
+            assert_eq!(m.name(), want);
+            assert_eq!(serde_json::to_string(&m).unwrap(), format!("\"{want}\""));
+        }
+    }
+
     /// A 1 Hz trace of micro-trips: each is 10 s idle, a 1 m/s² ramp to `peak` m/s, `cruise` s
     /// at that speed and a 1 m/s² ramp down to 0: 10 + 2·peak + cruise seconds.
     fn trace(name: &str, trips: &[(u32, u32)]) -> Cycle {
