@@ -1312,7 +1312,7 @@ fn resolve(first: &[String], has_header: bool, opts: &CsvOptions) -> Result<Layo
         (Field::Time, "time"),
     ]
     .iter()
-    .filter(|(f, _)| !l.cols.contains_key(f) && !(utm && *f != Field::Time))
+    .filter(|(f, _)| !(l.cols.contains_key(f) || (utm && *f != Field::Time)))
     .map(|(_, n)| *n)
     .collect();
     if !missing.is_empty() {
