@@ -1059,6 +1059,11 @@ impl Decoder {
             while q < lim && !MESSAGE_TYPES[input[q + 2] as usize] && input[q] != SYNC_MAGIC[0] {
                 q += 1;
             }
+            // The skip may end on the appended data's offset: that ends the resync there
+            // (the check above), however much of the input this call has been given.
+            if boundary.is_some_and(|b| self.pos + q as u64 >= b) {
+                continue;
+            }
             match self.candidate(input, eof, q) {
                 Candidate::Reject => q += 1,
                 Candidate::NeedMore(n) => {
