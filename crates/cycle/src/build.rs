@@ -1643,6 +1643,91 @@ mod tests {
     use super::*;
     use crate::{Thresholds, KMH_PER_MPS};
 
+    /// A pool of micro-trips of the given durations (s), one list per speed group, with the
+    /// groups' shares of the target and the accepted range; no statistics (draws only).
+    fn pool_of(groups: &[&[f64]], share: &[f64], target: f64, lo: f64, hi: f64) -> Pool {
+        let dur: Vec<f64> = groups.iter().flat_map(|g| g.iter().copied()).collect();
+        let mut by_group = Vec::new();
+        let mut k = 0u32;
+        for g in groups {
+            by_group.push((k..k + g.len() as u32).collect());
+            k += g.len() as u32;
+        }
+        Pool {
+            sums: vec![Sums::ZERO; dur.len()],
+            by_group,
+            share: share.to_vec(),
+            safd_off: vec![0; dur.len() + 1],
+            safd_bin: Vec::new(),
+            safd_sec: Vec::new(),
+            dur,
+            target,
+            lo,
+            hi,
+        }
+    }
+
+    /// (accepted, total duration, chosen trips) of draws with seeds 0..n.
+    fn draws(pool: &Pool, n: u64) -> Vec<(bool, f64, Vec<u32>)> {
+        let mut sc = pool.scratch(0);
+        (0..n)
+            .map(|seed| {
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                let ok = pool.draw(&mut rng, &mut sc);
+                let total = sc.chosen.iter().map(|&t| pool.dur[t as usize]).sum();
+                (ok, total, sc.chosen.clone())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_draw_is_accepted_exactly_when_its_duration_is_within_the_tolerance() {
+        // 300 s ± 5 % from trips of 100, 150 and 400 s: 100 + 150 = 250 s and the 400 s trip
+        // would pass 315 s, so no draw is accepted, and none takes a trip past 315 s.
+        let pool = pool_of(&[&[100.0, 150.0, 400.0]], &[1.0], 300.0, 285.0, 315.0);
+        for (ok, total, _) in draws(&pool, 64) {
+            assert!(!ok && total <= 315.0, "{ok} {total}");
+        }
+        // A trip that lands exactly on the upper bound is taken: 100 + 200 = 300 s of 285–300.
+        let pool = pool_of(&[&[100.0, 200.0]], &[1.0], 300.0, 285.0, 300.0);
+        for (ok, total, _) in draws(&pool, 64) {
+            assert!(ok && total == 300.0, "{ok} {total}");
+        }
+    }
+
+    #[test]
+    fn a_draw_stops_at_a_trip_too_long_once_within_the_tolerance() {
+        // 290 s first, then the 100 s trip would pass 315 s: the draw stops at 290 s (within
+        // 285–315) rather than looking for the 10 s trip; drawn 10 s first it ends at 300 s.
+        let pool = pool_of(&[&[290.0, 100.0, 10.0]], &[1.0], 300.0, 285.0, 315.0);
+        let all = draws(&pool, 200);
+        assert!(all
+            .iter()
+            .all(|(ok, t, _)| *ok == (285.0..=315.0).contains(t)));
+        assert!(
+            all.iter().any(|(_, t, c)| *t == 290.0 && c == &[0]),
+            "{all:?}"
+        );
+        assert!(all.iter().any(|(_, t, _)| *t == 300.0));
+    }
+
+    #[test]
+    fn a_draw_fills_the_group_furthest_below_its_share_first() {
+        // Shares 90 % and 10 % of 1000 s, trips of 100 s: group 0 is furthest below its share
+        // (by seconds) until it holds 900 s; group 1's only trip comes last.
+        let g0 = [100.0; 12];
+        let pool = pool_of(&[&g0, &[100.0, 100.0]], &[0.9, 0.1], 1000.0, 950.0, 1050.0);
+        for (ok, total, chosen) in draws(&pool, 16) {
+            assert!(ok && total == 1000.0);
+            let groups: Vec<bool> = chosen.iter().map(|&t| t >= 12).collect();
+            assert_eq!(
+                groups,
+                [[false; 9].as_slice(), &[true]].concat(),
+                "{chosen:?}"
+            );
+        }
+    }
+
     #[test]
     fn a_method_s_name_is_its_command_line_and_json_name() {
         let all = [
