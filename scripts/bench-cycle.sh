@@ -6,8 +6,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-target}"
+source scripts/lib-rss.sh
 echo "--- one 1 000 000-candidate search (target: < 5 s on 2 cores)"
-cargo bench -q -p drivecycle-cycle --bench search_1m 2>&1 | grep -E '^(population|search_1m)'
+bench_rss drivecycle-cycle search_1m 2>&1 | grep -E '^(population|search_1m|peak RSS)'
 echo "--- criterion: candidates assessed per second"
-cargo bench -q -p drivecycle-cycle --bench search -- --warm-up-time 1 2>&1 \
-  | grep -E '^(population|[0-9]+ candidates|search/)|time:|thrpt:'
+bench_rss drivecycle-cycle search --warm-up-time 1 2>&1 \
+  | grep -E '^(population|[0-9]+ candidates|search/|peak RSS)|time:|thrpt:'

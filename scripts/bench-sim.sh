@@ -9,7 +9,8 @@ target="${CARGO_TARGET_DIR:-target}"
 python3 -c 'import fastsim' 2>/dev/null || python3 -m pip install --quiet 'fastsim==3.1.0'
 
 # Criterion's defaults, shortened a little so `make bench` stays quick.
-cargo bench -p drivecycle-sim --bench sim -- --warm-up-time 1 --measurement-time 4 --noplot
+source scripts/lib-rss.sh
+bench_rss drivecycle-sim sim --warm-up-time 1 --measurement-time 4 --noplot
 
 python3 scripts/fastsim_bench.py --runs 30 udds wltc2 > "$target/fastsim_bench.jsonl"
 
@@ -37,6 +38,7 @@ for c in ["udds", "wltc2"]:
     print(f"{c:<7} {fs[c]['samples']:>7} {ours:>12.1f} {steps:>14.1f} {fine:>19.1f} {f3:>17.2f} {f3 * 1e3 / ours:>7.0f}× {f3 * 1e3 / fine:>11.0f}×")
 print("ours: the study vehicle (one step per sample, limits reported); 0.1 s sub-steps: a new vehicle file's defaults (limits enforced)")
 print(f"FASTSim vehicle: {fs['udds']['vehicle']} (SimDrive.run(), median of {fs['udds']['runs']} runs)")
+print("peak RSS: " + ", ".join(f"FASTSim after {c} {fs[c]['peak_rss_mb']:.0f} MB (its Python process's peak so far)" for c in ["udds", "wltc2"]))
 sweep = est("sweep/udds_mass_kg_10000") / 1e9
 print(f"Sweep: 10 000 UDDS runs (mass_kg, quasi-static + forward per row) on {os.cpu_count()} cores: "
       f"{sweep:.2f} s = {sweep / 1e4 * 1e6:.1f} µs/run")

@@ -4,7 +4,8 @@
 One of FASTSim's bundled BEVs runs `SimDrive.run()` on each cycle read from this repository's
 `cycles/*.csv` (time_s, speed_kmh), so both tools see identical traces. Only `run()` is timed
 (a fresh SimDrive is built before each run, outside the timer). Prints one JSON object per
-cycle: {"cycle", "vehicle", "samples", "runs", "median_ms", "min_ms", "median_cpu_ms"}:
+cycle: {"cycle", "vehicle", "samples", "runs", "median_ms", "min_ms", "median_cpu_ms",
+"peak_rss_mb"} (the last the process's peak resident memory so far, from getrusage):
 wall-clock time, and the process's CPU time (`time.process_time`), which a loaded machine
 inflates far less (a run of 60 ms is preempted there; drivecycle's 0.2 ms mostly is not).
 
@@ -13,6 +14,7 @@ Usage: python3 scripts/fastsim_bench.py [--runs N] [--vehicle NAME.yaml] CYCLE..
 import argparse
 import csv
 import json
+import resource
 import statistics
 import sys
 import time
@@ -60,6 +62,7 @@ def main() -> int:
             "median_ms": statistics.median(times),
             "min_ms": min(times),
             "median_cpu_ms": statistics.median(cpu),
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         }))
     return 0
 
