@@ -24,18 +24,23 @@ bin=$CARGO_TARGET_DIR/release
 "$bin/drivecycle" vehicle import "$out/$zoe" -o "$out/zoe.toml" 2>/dev/null
 echo "load $(cut -d' ' -f1 /proc/loadavg) on $(nproc) cores"
 printf '%-8s %-34s %12s\n' cycle what median
+# The bench process's peak RSS (GNU time), beside its times.
+rss_kb() { /usr/bin/time -f '%M' -o "$out/rss" "$@"; }
 for cycle in udds hwfet; do
-    ours=$("$bin/examples/sim_time" "$out/$zoe" "$cycle" "$runs")
-    one=$("$bin/examples/sim_time" "$out/$zoe" "$cycle" "$runs" 0)
+    ours=$(rss_kb "$bin/examples/sim_time" "$out/$zoe" "$cycle" "$runs"); ours_kb=$(cat "$out/rss")
+    one=$(rss_kb "$bin/examples/sim_time" "$out/$zoe" "$cycle" "$runs" 0); one_kb=$(cat "$out/rss")
     theirs=$(python3 scripts/fastsim_bench.py --runs 20 --vehicle "$zoe" "$cycle")
-    python3 - "$cycle" "$ours" "$one" "$theirs" <<'PY'
+    python3 - "$cycle" "$ours" "$one" "$theirs" "$ours_kb" "$one_kb" <<'PY'
 import json, sys
-cycle, ours, one, theirs = sys.argv[1], *(json.loads(a) for a in sys.argv[2:])
+cycle = sys.argv[1]
+ours, one, theirs = (json.loads(a) for a in sys.argv[2:5])
+ours_mb, one_mb = (int(k) / 1024 for k in sys.argv[5:7])
 fs, fs_cpu = theirs["median_ms"] * 1000, theirs["median_cpu_ms"] * 1000
-for what, us in [("drivecycle, adaptive sub-steps", ours["median_us"]),
-                 ("drivecycle, one step per sample", one["median_us"])]:
-    print(f"{cycle:<8} {what:<34} {us:9.1f} µs  {fs / us:6.0f}× FASTSim wall, {fs_cpu / us:4.0f}× CPU")
-print(f"{cycle:<8} {'FASTSim 3.1 SimDrive.run()':<34} {fs:9.1f} µs wall, {fs_cpu:.1f} µs CPU")
+for what, us, mb in [("drivecycle, adaptive sub-steps", ours["median_us"], ours_mb),
+                     ("drivecycle, one step per sample", one["median_us"], one_mb)]:
+    print(f"{cycle:<8} {what:<34} {us:9.1f} µs  {fs / us:6.0f}× FASTSim wall, {fs_cpu / us:4.0f}× CPU, peak RSS {mb:.1f} MB")
+print(f"{cycle:<8} {'FASTSim 3.1 SimDrive.run()':<34} {fs:9.1f} µs wall, {fs_cpu:.1f} µs CPU, "
+      f"peak RSS {theirs['peak_rss_mb']:.0f} MB (its Python process)")
 PY
 done
 # Command against command: the whole process, as a user runs each.

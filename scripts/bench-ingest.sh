@@ -60,7 +60,7 @@ PY
 
 echo "== pyulog 1.3.0 (best of 3 runs; 1 run on the big log)"
 "$venv/bin/python" - "$sample" "$big" "$damaged" "$shared/ulog/pyulog_sample_log_small.ulg" "$lost" "$out/pyulog.tsv" <<'PY'
-import os, sys, time
+import os, resource, sys, time
 from pyulog import ULog
 gps = ['vehicle_gps_position', 'sensor_gps', 'vehicle_global_position']
 def best(f, n):
@@ -81,6 +81,8 @@ for path in sys.argv[1:3] + sys.argv[5:6]:
         s, c = best(f, n)
         tsv.write('{}\t{}\t{}\t{}\n'.format(name, what, s, c))
         print('| {:<34} {:>8.1f} {:>14} {:>9.2f} {:>9.0f} {:>9.2f}'.format(name + ': ' + what, mb, 'pyulog 1.3.0', s * 1e3, mb / s, c * 1e3))
+    # One process reads the files in turn: its peak so far after each file.
+    print('peak RSS pyulog after {}: {:.1f} MB'.format(name, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024))
 tsv.close()
 for path in sys.argv[3:5]:
     u = ULog(path)
@@ -89,10 +91,12 @@ for path in sys.argv[3:5]:
 PY
 
 echo "== drivecycle and yule_log 0.4 (best of several runs, file memory-mapped)"
-ULOG_BENCH_FILES="$sample:$big" cargo bench -q -p drivecycle-ulog --bench ulog 2>/dev/null \
-    | grep '^|' | tee "$out/ours.txt" || true
-ULOG_BENCH_FILES="$lost" ULOG_BENCH_ONLY_FULL=1 cargo bench -q -p drivecycle-ulog --bench ulog 2>/dev/null \
-    | grep '^| formats' | tee -a "$out/ours.txt" || true
+# Each bench process's peak RSS follows its rows (scripts/lib-rss.sh).
+source scripts/lib-rss.sh
+ULOG_BENCH_FILES="$sample:$big" bench_rss drivecycle-ulog ulog 2>/dev/null \
+    | grep -E '^\||^peak RSS' | tee "$out/ours.txt" || true
+ULOG_BENCH_FILES="$lost" ULOG_BENCH_ONLY_FULL=1 bench_rss drivecycle-ulog ulog 2>/dev/null \
+    | grep -E '^\| formats|^peak RSS' | tee -a "$out/ours.txt" || true
 
 # NumPy asks the kernel for huge pages for its large arrays; this crate forbids `unsafe` and
 # cannot (madvise), and on this VM a fresh 4 KiB page costs about 3 µs, so writing 100 MB of
@@ -100,8 +104,8 @@ ULOG_BENCH_FILES="$lost" ULOG_BENCH_ONLY_FULL=1 cargo bench -q -p drivecycle-ulo
 # itself (its hugetlb tunable, madvise mode): the every-field decode again with that setting.
 # (pyulog's times do not move with it: 3.10 s against 3.11 s of CPU on the big log.)
 GLIBC_TUNABLES=glibc.malloc.hugetlb=1 ULOG_BENCH_FILES="$sample:$big" ULOG_BENCH_ONLY_FULL=1 \
-    ULOG_BENCH_EVERY_FIELD=1 cargo bench -q -p drivecycle-ulog --bench ulog 2>/dev/null \
-    | grep '^| .*every field' | sed 's/every field/every field (THP)/' | tee -a "$out/ours.txt" || true
+    ULOG_BENCH_EVERY_FIELD=1 bench_rss drivecycle-ulog ulog 2>/dev/null \
+    | grep -E '^\| .*every field|^peak RSS' | sed 's/every field/every field (THP)/' | tee -a "$out/ours.txt" || true
 
 echo "== every-field decode against pyulog's full decode (pyulog decodes every field): wall, CPU"
 for name in "$(basename "$sample")" big.ulg; do
@@ -119,7 +123,7 @@ ours=$(awk 'index($0, "| formats_lost_20mb.ulg: full decode ") == 1 {print $(NF-
 [ -n "$theirs" ] && [ -n "$ours" ] && awk -v t="$theirs" -v o="$ours" \
     'BEGIN { printf "| %-34s pyulog %9.2f ms, drivecycle %8.2f ms: %5.1fx (%.0f MB/s)\n", "resync, formats lost", t * 1e3, o, t * 1e3 / o, 20.0 / (o / 1e3) }'
 ULOG_BENCH_RECOVERY=1 ULOG_BENCH_FILES="$damaged:$shared/ulog/pyulog_sample_log_small.ulg" \
-    cargo bench -q -p drivecycle-ulog --bench ulog 2>/dev/null | grep '^| recovery' || true
+    bench_rss drivecycle-ulog ulog 2>/dev/null | grep -E '^\| recovery|^peak RSS' || true
 
 echo "== peak memory on the big log: anonymous (heap) and file-backed (mapped log, binary)"
 # Polls /proc/PID/status every 20 ms: the peaks of RssAnon and RssFile, and the wall time.
