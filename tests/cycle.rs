@@ -370,3 +370,32 @@ fn an_offered_cycle_is_ranked_with_the_candidates() {
     assert!(f(&r[0]["score"]).abs() < 1e-9);
     assert!(f(&r[1]["score"]) > 100.0);
 }
+
+/// `run --method` builds the cycle with that method, as `build --method` does, and says so in
+/// `build.json`: on the demo fleet, local search from the same 200 random candidates ends
+/// below the best of them (it starts from them and keeps only improvements).
+#[test]
+fn run_builds_with_the_method_asked_for() {
+    let d = tempfile::tempdir().unwrap();
+    let built = |method: &str| {
+        let out = d.path().join(method);
+        let o = run(&[
+            "run",
+            "-o",
+            &out.display().to_string(),
+            "--method",
+            method,
+            "--candidates",
+            "200",
+            "--no-png",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = std::fs::read_to_string(out.join("build.json")).unwrap();
+        serde_json::from_str::<serde_json::Value>(&text).unwrap()
+    };
+    let (random, local) = (built("random"), built("local"));
+    assert_eq!(random["method"], "random");
+    assert_eq!(local["method"], "local");
+    let score = |b: &serde_json::Value| b["score"].as_f64().unwrap();
+    assert!(score(&local) < score(&random), "{} {}", score(&local), score(&random));
+}

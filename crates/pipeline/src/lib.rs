@@ -32,7 +32,7 @@ pub mod stages;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use drivecycle_cycle::{BuildOptions, Cycle};
+use drivecycle_cycle::{BuildOptions, Cycle, Method};
 use drivecycle_ingest::{CleanOptions, PrivacyOptions};
 use drivecycle_sim::Vehicle;
 
@@ -76,6 +76,8 @@ pub struct RunOptions {
     pub holdout_pct: Option<f64>,
     /// Seeds to search with for the score's spread (below 2: none).
     pub seeds: usize,
+    /// How candidates are made (`build --method`'s choice; the study's random draw by default).
+    pub method: Method,
 }
 
 impl Default for RunOptions {
@@ -91,6 +93,7 @@ impl Default for RunOptions {
             energy_weight: 0.0,
             holdout_pct: None,
             seeds: 1,
+            method: Method::Random,
         }
     }
 }
@@ -102,6 +105,7 @@ impl RunOptions {
             candidates: self.candidates,
             seed: self.seed,
             duration_s: self.duration_s,
+            method: self.method,
             ..BuildOptions::default()
         }
     }

@@ -170,7 +170,7 @@ pub struct MicrotripsArgs {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
-enum MethodArg {
+pub(crate) enum MethodArg {
     /// Micro-trips drawn at random from the speed groups in proportion (the study's method).
     #[value(alias = "microtrips")]
     Random,

@@ -16,6 +16,7 @@ use drivecycle_pipeline::results::RunInfo;
 use drivecycle_pipeline::{checks, files, Done, Job, Progress, RunOptions};
 use indicatif::ProgressBar;
 
+use crate::cmd::cycle::MethodArg;
 use crate::output::{write_file, write_json};
 
 #[derive(Subcommand)]
@@ -78,6 +79,10 @@ pub struct RunArgs {
     /// Search with this many seeds and report the score's spread (the cycle stays --seed's).
     #[arg(long, default_value_t = 1, value_name = "N")]
     seeds: usize,
+    /// How candidate cycles are made, as for `build --method` (with its defaults for the
+    /// method's own settings).
+    #[arg(long, value_enum, default_value = "random")]
+    method: MethodArg,
 }
 
 impl RunArgs {
@@ -108,6 +113,7 @@ impl RunArgs {
             energy_weight: self.energy_weight,
             holdout_pct: self.holdout_pct,
             seeds: self.seeds,
+            method: self.method.method(),
         })
     }
 }
