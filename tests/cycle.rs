@@ -397,5 +397,10 @@ fn run_builds_with_the_method_asked_for() {
     assert_eq!(random["method"], "random");
     assert_eq!(local["method"], "local");
     let score = |b: &serde_json::Value| b["score"].as_f64().unwrap();
-    assert!(score(&local) < score(&random), "{} {}", score(&local), score(&random));
+    assert!(
+        score(&local) < score(&random),
+        "{} {}",
+        score(&local),
+        score(&random)
+    );
 }
