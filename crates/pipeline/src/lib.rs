@@ -211,8 +211,10 @@ impl Job {
         if inputs.is_empty() {
             anyhow::bail!("no input files in {logs:?}");
         }
-        for p in inputs.iter().filter(|_| local) {
-            std::fs::File::open(p).with_context(|| format!("reading {}", p.display()))?;
+        if local {
+            for p in &inputs {
+                std::fs::File::open(p).with_context(|| format!("reading {}", p.display()))?;
+            }
         }
         for c in &options.compare_cycles {
             Cycle::load(c).with_context(|| format!("compare cycle {c}"))?;
