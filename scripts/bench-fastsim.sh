@@ -25,10 +25,10 @@ bin=$CARGO_TARGET_DIR/release
 echo "load $(cut -d' ' -f1 /proc/loadavg) on $(nproc) cores"
 printf '%-8s %-34s %12s\n' cycle what median
 # The bench process's peak RSS (GNU time), beside its times.
-rss_kb() { /usr/bin/time -f '%M' -o "$out/rss" "$@"; }
+source scripts/lib-rss.sh
 for cycle in udds hwfet; do
-    ours=$(rss_kb "$bin/examples/sim_time" "$out/$zoe" "$cycle" "$runs"); ours_kb=$(cat "$out/rss")
-    one=$(rss_kb "$bin/examples/sim_time" "$out/$zoe" "$cycle" "$runs" 0); one_kb=$(cat "$out/rss")
+    ours=$(peak_kb "$out/rss" "$bin/examples/sim_time" "$out/$zoe" "$cycle" "$runs"); ours_kb=$(cat "$out/rss")
+    one=$(peak_kb "$out/rss" "$bin/examples/sim_time" "$out/$zoe" "$cycle" "$runs" 0); one_kb=$(cat "$out/rss")
     theirs=$(python3 scripts/fastsim_bench.py --runs 20 --vehicle "$zoe" "$cycle")
     python3 - "$cycle" "$ours" "$one" "$theirs" "$ours_kb" "$one_kb" <<'PY'
 import json, sys
@@ -60,7 +60,7 @@ each() {
     t0=$(date +%s%N)
     for _ in $(seq 10); do "$@" >/dev/null 2>&1; done
     t1=$(date +%s%N)
-    /usr/bin/time -f '%M' -o "$out/time" "$@" >/dev/null 2>&1
+    peak_kb "$out/time" "$@" >/dev/null 2>&1
     echo "$(awk "BEGIN{printf \"%.4f\", ($t1 - $t0) / 1e10}") $(cat "$out/time")"
 }
 read -r ds dk <<<"$(each "$bin/drivecycle" sim udds --vehicle "$out/zoe.toml" --json)"
