@@ -637,6 +637,41 @@ impl Powertrain {
         }
     }
 
+    /// A step standing still on level or rising ground (`at_rest`): `step` with no pedal,
+    /// no torque and no motion, in a fraction of its work (UDDS stands still for 18 % of its
+    /// samples). The same values `step` gives but for the brakes' holding force on a hill,
+    /// which does no work and is left at zero.
+    #[inline(always)]
+    fn idle_step<const EXT: bool>(&mut self, dt: f64, idle_loss_w: f64) -> StepOut {
+        if EXT {
+            self.battery.refresh();
+        }
+        let mut a = Actuation::default();
+        let (p_dis_max, p_chg_max) = self.battery.power_limits_w(dt);
+        // `battery_limit`'s check at zero torque and speed (no torque to cut).
+        a.battery_limited = idle_loss_w + self.aux_w > p_dis_max;
+        let loss = idle_loss_w + (self.motor.standstill_loss_w() - self.motor.constant_w);
+        let p_demand = loss + self.aux_w;
+        let p_term = p_demand.clamp(-p_chg_max, p_dis_max);
+        let b = self.battery.step(p_term, dt);
+        if EXT {
+            self.battery.heat(b.loss_w, dt);
+        }
+        StepOut {
+            a,
+            saturated: false,
+            load: RoadLoad::default(),
+            rolling_n: 0.0,
+            v_avg: 0.0,
+            p_mech: 0.0,
+            loss,
+            p_wheel: 0.0,
+            p_demand,
+            p_term,
+            b,
+        }
+    }
+
     /// Driver: the pedal for the step, and whether it saturated.
     #[inline(always)]
     fn driver_step(&self, goal: f64, dt: f64, t_env0: f64, d: &Dynamics) -> (f64, bool) {
@@ -814,6 +849,7 @@ impl Acc {
     fn add<const EXT: bool>(
         &mut self,
         s: &StepOut,
+        moving: bool,
         dt: f64,
         w_end: f64,
         motor: &Motor,
@@ -823,43 +859,20 @@ impl Acc {
         v_start: f64,
         temperature_c: f64,
     ) {
-        let (a, b, v_avg) = (&s.a, &s.b, s.v_avg);
+        let b = &s.b;
         let e = &mut self.e;
         e.battery_out_kwh += b.terminal_w.max(0.0) * dt;
         e.battery_in_kwh += (-b.terminal_w).max(0.0) * dt;
         e.battery_loss_kwh += b.loss_w * dt;
-        // Regenerated: the shaft power absorbed less the copper loss its torque adds, i.e. what
-        // the battery saves against coasting with zero torque along the same trajectory (which
-        // blending keeps): the study's "energy saved by regeneration" (section 4.8).
-        if a.torque_nm < 0.0 {
-            let regen_w = motor
-                .regen_saving_w_in::<EXT>(a.torque_nm, a.w_avg)
-                .max(0.0);
-            e.regen_kwh += regen_w * dt;
-        }
-        self.kinetic_j += 0.5 * m_i * (a.v_next * a.v_next - v_start * v_start);
-        if EXT {
-            raise(&mut self.max_temp, temperature_c);
-        }
-        e.traction_kwh += s.p_wheel.max(0.0) * dt;
-        e.wheel_regen_kwh += (-s.p_wheel).max(0.0) * dt;
         e.motor_loss_kwh += s.loss * dt;
-        e.driveline_loss_kwh += (s.p_mech - s.p_wheel) * dt;
         e.aux_kwh += aux_w * dt;
         if s.p_term != s.p_demand {
             // Zero in all but the steps the battery cut.
             add_seldom(&mut e.unserved_kwh, (s.p_demand - s.p_term) * dt);
         }
-        e.aero_kwh += s.load.aero_n * v_avg * dt;
-        e.rolling_kwh += s.rolling_n * v_avg * dt;
-        if s.load.grade_n != 0.0 {
-            e.grade_kwh += s.load.grade_n * v_avg * dt;
+        if EXT {
+            raise(&mut self.max_temp, temperature_c);
         }
-        if a.friction_n != 0.0 {
-            e.friction_brake_kwh += a.friction_n * v_avg * dt;
-        }
-        self.distance_m += v_avg * dt;
-
         raise(&mut self.max_i, b.current_a);
         lower(&mut self.min_i, b.current_a);
         if b.current_a > lim.i_dis_a {
@@ -876,19 +889,65 @@ impl Acc {
                 add_seldom(&mut self.over_p_chg_s, dt);
             }
         }
+        lower(&mut self.min_v, b.voltage_v);
+        raise(&mut self.max_pt, b.terminal_w);
+        lower(&mut self.min_pt, b.terminal_w);
+        raise(&mut self.max_loss, s.loss);
+        lower(&mut self.min_loss, s.loss);
+        if s.a.battery_limited || s.p_term != s.p_demand {
+            add_seldom(&mut self.t_batt, dt);
+        }
+        if moving {
+            self.add_motion::<EXT>(s, dt, w_end, motor, lim, m_i, v_start);
+        }
+    }
+
+    /// The part of [`Acc::add`] that standing still leaves as it is: every term in it is a
+    /// zero then (no torque, no speed), so skipping it changes no sum and no extreme.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn add_motion<const EXT: bool>(
+        &mut self,
+        s: &StepOut,
+        dt: f64,
+        w_end: f64,
+        motor: &Motor,
+        lim: &Reported,
+        m_i: f64,
+        v_start: f64,
+    ) {
+        let (a, v_avg) = (&s.a, s.v_avg);
+        let e = &mut self.e;
+        // Regenerated: the shaft power absorbed less the copper loss its torque adds, i.e. what
+        // the battery saves against coasting with zero torque along the same trajectory (which
+        // blending keeps): the study's "energy saved by regeneration" (section 4.8).
+        if a.torque_nm < 0.0 {
+            let regen_w = motor
+                .regen_saving_w_in::<EXT>(a.torque_nm, a.w_avg)
+                .max(0.0);
+            e.regen_kwh += regen_w * dt;
+        }
+        self.kinetic_j += 0.5 * m_i * (a.v_next * a.v_next - v_start * v_start);
+        e.traction_kwh += s.p_wheel.max(0.0) * dt;
+        e.wheel_regen_kwh += (-s.p_wheel).max(0.0) * dt;
+        e.driveline_loss_kwh += (s.p_mech - s.p_wheel) * dt;
+        e.aero_kwh += s.load.aero_n * v_avg * dt;
+        e.rolling_kwh += s.rolling_n * v_avg * dt;
+        if s.load.grade_n != 0.0 {
+            e.grade_kwh += s.load.grade_n * v_avg * dt;
+        }
+        if a.friction_n != 0.0 {
+            e.friction_brake_kwh += a.friction_n * v_avg * dt;
+        }
+        self.distance_m += v_avg * dt;
         if w_end > lim.w_max_radps {
             add_seldom(&mut self.over_w_s, dt);
         }
         raise(&mut self.max_w, w_end);
-        lower(&mut self.min_v, b.voltage_v);
         raise(&mut self.max_pm, s.p_mech);
         lower(&mut self.min_pm, s.p_mech);
-        raise(&mut self.max_pt, b.terminal_w);
-        lower(&mut self.min_pt, b.terminal_w);
         raise(&mut self.max_t, a.torque_nm);
         lower(&mut self.min_t, a.torque_nm);
-        raise(&mut self.max_loss, s.loss);
-        lower(&mut self.min_loss, s.loss);
         if a.at_torque_limit {
             add_seldom(&mut self.t_torque, dt);
         }
@@ -900,9 +959,6 @@ impl Acc {
         }
         if a.at_adhesion_limit {
             add_seldom(&mut self.t_adhesion, dt);
-        }
-        if a.battery_limited || s.p_term != s.p_demand {
-            add_seldom(&mut self.t_batt, dt);
         }
     }
 }
@@ -1063,6 +1119,8 @@ fn run_in<const EXT: bool>(
         ..Step::default()
     });
     let err_limit = 2.0 / KMH_PER_MPS;
+    // The motor's loss at zero torque and speed, which every step standing still draws.
+    let idle_loss_w = pt.motor.loss_w_in::<EXT>(0.0, 0.0);
 
     for k in 0..n - 1 {
         let dt = t[k + 1] - t[k];
@@ -1101,10 +1159,15 @@ fn run_in<const EXT: bool>(
             if EXT && pt.shift(speed) {
                 shifts += 1;
             }
-            let s = pt.step::<EXT>(speed, sub_goal, h_dt, grade);
+            let s = if at_rest {
+                pt.idle_step::<EXT>(h_dt, idle_loss_w)
+            } else {
+                pt.step::<EXT>(speed, sub_goal, h_dt, grade)
+            };
             let w_end = pt.dl.motor_speed_radps(s.a.v_next);
             acc.add::<EXT>(
                 &s,
+                !at_rest,
                 h_dt,
                 w_end,
                 &pt.motor,
