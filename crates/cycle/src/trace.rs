@@ -113,6 +113,9 @@ impl Cycle {
                 self.speed_mps.len()
             )));
         }
+        if self.samples_sound() {
+            return Ok(());
+        }
         for (what, col) in [("grade", &self.grade), ("altitude", &self.altitude_m)] {
             if let Some(c) = col {
                 if c.len() != n {
@@ -155,6 +158,26 @@ impl Cycle {
             }
         }
         Ok(())
+    }
+
+    /// Whether every sample passes [`Cycle::validate`]'s checks (its lengths aside), in passes
+    /// without an early exit that the compiler vectorises: a simulation validates its cycle on
+    /// every run, and the walk that finds the first bad sample cost 5 % of a UDDS run.
+    /// `x.abs() <= limit` is false for NaN and ±∞ as the walk's `is_finite` checks are.
+    fn samples_sound(&self) -> bool {
+        let within = |c: &[f64], limit: f64| c.iter().fold(true, |ok, x| ok & (x.abs() <= limit));
+        let (t, v) = (&self.time_s, &self.speed_mps);
+        let columns = [(&self.grade, MAX_GRADE), (&self.altitude_m, MAX_ALTITUDE_M)]
+            .into_iter()
+            .all(|(c, limit)| {
+                c.as_ref()
+                    .is_none_or(|c| c.len() == t.len() && within(c, limit))
+            });
+        columns
+            && within(t, MAX_TIME_S)
+            && v.iter()
+                .fold(true, |ok, &x| ok & (x >= 0.0) & (x <= MAX_SPEED_MPS))
+            && t.iter().zip(&t[1..]).fold(true, |ok, (a, b)| ok & (b > a))
     }
 
     /// A cycle from one segment of a trace: its times, speeds, and grade (from `grade_pct`, or
@@ -419,6 +442,66 @@ fn bridge(time_s: &[f64], vals: impl Iterator<Item = Option<f64>>) -> Option<Vec
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn validate_finds_every_bad_sample_the_quick_pass_lets_through_none() {
+        let ok = || Cycle {
+            name: "c".into(),
+            time_s: vec![0.0, 1.0, 2.0, 3.0],
+            speed_mps: vec![0.0, 1.0, 2.0, 0.0],
+            grade: Some(vec![0.0, 0.01, -0.01, 0.0]),
+            altitude_m: Some(vec![1300.0, 1301.0, 1300.5, 1300.0]),
+        };
+        assert!(ok().validate().is_ok());
+        // Each breaks one check, at sample 2; the message names it as the walk does.
+        let cases: [(fn(&mut Cycle), &str); 10] = [
+            (|c| c.time_s[2] = f64::NAN, "time at sample 2 is NaN"),
+            (|c| c.time_s[2] = f64::INFINITY, "time at sample 2 is inf"),
+            (
+                |c| c.time_s[2] = 1.0,
+                "time goes from 1 s to 1 s at sample 2",
+            ),
+            (
+                |c| c.speed_mps[2] = f64::NAN,
+                "speed at sample 2 (t = 2 s) is NaN",
+            ),
+            (
+                |c| c.speed_mps[2] = -0.5,
+                "speed at sample 2 (t = 2 s) is -0.5",
+            ),
+            (
+                |c| c.speed_mps[2] = 278.0,
+                "speed at sample 2 (t = 2 s) is 278",
+            ),
+            (
+                |c| c.grade.as_mut().unwrap()[2] = f64::NAN,
+                "grade at sample 2 is not a finite",
+            ),
+            (
+                |c| c.grade.as_mut().unwrap()[2] = 10.5,
+                "grade at sample 2 is 10.5",
+            ),
+            (
+                |c| c.altitude_m.as_mut().unwrap()[2] = 2e5,
+                "altitude at sample 2 is 200000",
+            ),
+            (
+                |c| c.altitude_m.as_mut().unwrap().pop().map_or((), drop),
+                "4 times but 3 altitude",
+            ),
+        ];
+        for (break_it, says) in cases {
+            let mut c = ok();
+            break_it(&mut c);
+            let m = c.validate().unwrap_err().to_string();
+            assert!(m.contains(says), "{m} (expected {says:?})");
+        }
+        // The limits themselves are allowed.
+        let mut c = ok();
+        c.speed_mps[2] = MAX_SPEED_MPS;
+        c.grade.as_mut().unwrap()[1] = -MAX_GRADE;
+        assert!(c.validate().is_ok());
+    }
 
     #[test]
     fn parses_and_measures() {

@@ -9,6 +9,18 @@ use crate::motor_map::EfficiencyMap;
 use crate::table::{Curve, Grid};
 use crate::vehicle::{ControllerKind, LimitMode, Vehicle, GRAVITY_MPS2, RADPS_PER_RPM};
 
+/// `x.clamp(lo, hi)` as a branch that is almost never taken (the battery's limits seldom act):
+/// predicted, it keeps the state of charge the limits are read from off the chain of
+/// dependent instructions from one step to the next, which `clamp`'s `minsd`/`maxsd` put it on.
+#[inline(always)]
+pub(crate) fn within(x: f64, lo: f64, hi: f64) -> f64 {
+    if x > hi || x < lo {
+        x.clamp(lo, hi)
+    } else {
+        x
+    }
+}
+
 /// Road-load forces at one speed, N (positive opposes forward motion).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct RoadLoad {
@@ -629,8 +641,11 @@ impl Battery {
         }
         let i = self.current_for_a(p_w);
         let v = self.voc_v - self.r_ohm * i;
-        self.soc_pct =
-            (self.soc_pct - i * dt_s * self.pct_per_as).clamp(self.soc_min_pct, self.soc_max_pct);
+        self.soc_pct = within(
+            self.soc_pct - i * dt_s * self.pct_per_as,
+            self.soc_min_pct,
+            self.soc_max_pct,
+        );
         let loss_w = self.r_ohm * i * i;
         BatteryStep {
             current_a: i,
@@ -695,6 +710,8 @@ pub struct Plant {
     pub inertial_mass_kg: f64,
     /// Step, s.
     pub dt_s: f64,
+    /// dt / inertial mass, s/kg (the caller has it; a division fewer a step).
+    pub h_s_per_kg: f64,
     /// Road load, N.
     pub road_n: f64,
     /// Wheel force at zero pedal (driveline drag, ≤ 0), N.
@@ -728,7 +745,7 @@ impl Driver {
     #[inline]
     pub fn pedal(&self, target_mps: f64, v_mps: f64, p: &Plant) -> (f64, bool) {
         let k = self.kp + self.ki * p.dt_s;
-        let h = p.dt_s / p.inertial_mass_kg;
+        let h = p.h_s_per_kg;
         let c = k * (target_mps - v_mps + h * (p.road_n - p.offset_n)) + self.ki * self.integral_m;
         let slope = if c >= 0.0 {
             p.slope_up_n
@@ -811,6 +828,7 @@ mod tests {
         let p = Plant {
             inertial_mass_kg: 1000.0,
             dt_s: 1.0,
+            h_s_per_kg: 1.0 / 1000.0,
             road_n: 0.0,
             offset_n: 0.0,
             slope_up_n: 10_000.0,

@@ -14,7 +14,8 @@ use drivecycle_cycle::{Cycle, KMH_PER_MPS};
 use serde::Serialize;
 
 use crate::components::{
-    Battery, BatteryStep, Body, Brakes, Driveline, Driver, LossModel, Motor, Plant, RoadLoad,
+    within, Battery, BatteryStep, Body, Brakes, Driveline, Driver, LossModel, Motor, Plant,
+    RoadLoad,
 };
 use crate::vehicle::{
     air_density_kg_m3, AirDensity, DrivenAxle, LimitMode, ShiftStrategy, Vehicle, RADPS_PER_RPM,
@@ -617,7 +618,7 @@ impl Powertrain {
         let p_elec = p_mech + loss;
         let p_wheel = (self.dl.wheel_force_n(a.torque_nm) - d.drag_n) * v_avg;
         let p_demand = p_elec + self.aux_w;
-        let p_term = p_demand.clamp(-p_chg_max, p_dis_max);
+        let p_term = within(p_demand, -p_chg_max, p_dis_max);
         let b = self.battery.step(p_term, dt);
         if EXT {
             self.battery.heat(b.loss_w, dt);
@@ -652,7 +653,7 @@ impl Powertrain {
         a.battery_limited = idle_loss_w + self.aux_w > p_dis_max;
         let loss = idle_loss_w + (self.motor.standstill_loss_w() - self.motor.constant_w);
         let p_demand = loss + self.aux_w;
-        let p_term = p_demand.clamp(-p_chg_max, p_dis_max);
+        let p_term = within(p_demand, -p_chg_max, p_dis_max);
         let b = self.battery.step(p_term, dt);
         if EXT {
             self.battery.heat(b.loss_w, dt);
@@ -678,6 +679,7 @@ impl Powertrain {
         let plant = Plant {
             inertial_mass_kg: self.inertial_mass_kg,
             dt_s: dt,
+            h_s_per_kg: d.h,
             road_n: d.road_n,
             offset_n: -d.drag_n,
             slope_up_n: self.dl.wheel_force_n(t_env0),
@@ -1122,9 +1124,12 @@ fn run_in<const EXT: bool>(
     // The motor's loss at zero torque and speed, which every step standing still draws.
     let idle_loss_w = pt.motor.loss_w_in::<EXT>(0.0, 0.0);
 
+    // `Cycle::distance_m` on the way, term for term.
+    let mut cycle_m = 0.0;
     for k in 0..n - 1 {
         let dt = t[k + 1] - t[k];
         let (from, goal) = (target[k], target[k + 1]);
+        cycle_m += dt * 0.5 * (from + goal);
         let grade = grades
             .and_then(|g| g.get(k).copied())
             .unwrap_or(pt.body.default_grade);
@@ -1261,7 +1266,7 @@ fn run_in<const EXT: bool>(
         gear,
         regen_share: vehicle_regen,
         duration_s: cycle.duration_s(),
-        cycle_distance_km: cycle.distance_m() / 1000.0,
+        cycle_distance_km: cycle_m / 1000.0,
         distance_km,
         energy: e,
         regen_share_of_consumption_pct: if gross > 0.0 {
