@@ -176,7 +176,7 @@ impl Cycle {
         columns
             && within(t, MAX_TIME_S)
             && v.iter()
-                .fold(true, |ok, &x| ok & (x >= 0.0) & (x <= MAX_SPEED_MPS))
+                .fold(true, |ok, x| ok & (0.0..=MAX_SPEED_MPS).contains(x))
             && t.iter().zip(&t[1..]).fold(true, |ok, (a, b)| ok & (b > a))
     }
 
@@ -454,7 +454,8 @@ mod tests {
         };
         assert!(ok().validate().is_ok());
         // Each breaks one check, at sample 2; the message names it as the walk does.
-        let cases: [(fn(&mut Cycle), &str); 10] = [
+        type Break = fn(&mut Cycle);
+        let cases: [(Break, &str); 10] = [
             (|c| c.time_s[2] = f64::NAN, "time at sample 2 is NaN"),
             (|c| c.time_s[2] = f64::INFINITY, "time at sample 2 is inf"),
             (
