@@ -1151,7 +1151,8 @@ fn run_in<const EXT: bool>(
             (0.0, power_step_w)
         };
         let m = substeps(max_step_s, step_w, dt, at_rest, p_change_w);
-        let h_dt = dt / m as f64;
+        // One step a sample is the common case: no division for it.
+        let h_dt = if m == 1 { dt } else { dt / m as f64 };
         // A counted `loop` rather than a range: the range's iterator cost more than the step.
         let mut j = 0;
         loop {
