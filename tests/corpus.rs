@@ -193,14 +193,6 @@ const KNOWN_MISSES: &[(&str, &str)] = &[
         "reference/track/simint.csv",
         "0.5 s fixes whose receiver speed integrates 9 % under their chords",
     ),
-    (
-        "reference/track/trackfilter_merge~gpx.gpx",
-        "a filter's output, not the same track as its input",
-    ),
-    (
-        "reference/track/trackfilter_trk2seg~gpx.gpx",
-        "a filter's output, not the same track as its input",
-    ),
 ];
 
 /// What one file gave.
