@@ -641,16 +641,18 @@ impl Powertrain {
     /// A step standing still on level or rising ground (`at_rest`): `step` with no pedal,
     /// no torque and no motion, in a fraction of its work (UDDS stands still for 18 % of its
     /// samples). The same values `step` gives but for the brakes' holding force on a hill,
-    /// which does no work and is left at zero.
+    /// which does no work and is left at zero, and for `step`'s battery check, which reads the
+    /// motor's loss before its standstill share is taken off and so can flag a limit that the
+    /// standing vehicle's demand does not reach.
     #[inline(always)]
     fn idle_step<const EXT: bool>(&mut self, dt: f64, idle_loss_w: f64) -> StepOut {
         if EXT {
             self.battery.refresh();
         }
-        let mut a = Actuation::default();
+        // No torque for the battery to cut (`battery_limited` stays false): a demand it cannot
+        // meet is counted as unserved, and as battery-limited time, from `p_term` below.
+        let a = Actuation::default();
         let (p_dis_max, p_chg_max) = self.battery.power_limits_w(dt);
-        // `battery_limit`'s check at zero torque and speed (no torque to cut).
-        a.battery_limited = idle_loss_w + self.aux_w > p_dis_max;
         let loss = idle_loss_w + (self.motor.standstill_loss_w() - self.motor.constant_w);
         let p_demand = loss + self.aux_w;
         let p_term = within(p_demand, -p_chg_max, p_dis_max);

@@ -143,6 +143,42 @@ fn standstill_draws_only_aux_and_constant_loss() {
 }
 
 #[test]
+fn a_parked_vehicle_on_an_empty_battery_is_battery_limited_and_its_draw_unserved() {
+    // Parked 100 s at the bottom of the window (5 %): the window leaves no charge to give, so
+    // the battery delivers nothing and the 600 W aux + 600 W constant loss go unserved.
+    let c = Cycle::new("parked", (0..=100).map(f64::from).collect(), vec![0.0; 101]).unwrap();
+    let mut v = Vehicle::default_study();
+    v.battery.soc_start_pct = v.battery.soc_min_pct;
+    let s = simulate_summary(&v, &c, &SimOptions::default()).unwrap();
+    assert_eq!(s.energy.battery_net_kwh, 0.0);
+    assert!(rel(s.energy.unserved_kwh, 1200.0 * 100.0 / 3.6e6) < 1e-12);
+    assert_eq!(s.time_battery_limited_s, 100.0);
+    assert_eq!(s.depleted_at_s, Some(1.0));
+}
+
+#[test]
+fn standing_still_is_battery_limited_only_when_the_standing_demand_is_cut() {
+    // Without the constant loss at standstill a parked second draws the 600 W aux alone. Left
+    // with 0.0015 % of 200 Ah (10.8 A·s) above its floor, the 96 V, 9 mΩ pack can give
+    // 96 × 10.8 − 0.009 × 10.8² = 1035.8 W for that second: the aux is met, the 1200 W the
+    // motor's constant loss would add is not drawn, and nothing is limited.
+    let c = Cycle::new("parked", vec![0.0, 1.0], vec![0.0, 0.0]).unwrap();
+    let mut v = Vehicle::default_study();
+    v.motor.constant_loss_at_standstill = false;
+    v.battery.soc_start_pct = v.battery.soc_min_pct + 0.0015;
+    let s = simulate_summary(&v, &c, &SimOptions::default()).unwrap();
+    assert_eq!(s.energy.unserved_kwh, 0.0);
+    assert_eq!(s.time_battery_limited_s, 0.0);
+    assert!(rel(s.energy.aux_kwh, 600.0 / 3.6e6) < 1e-12);
+    // With 0.0005 % left (3.6 A·s: 96 × 3.6 − 0.009 × 3.6² = 345.5 W) the aux is cut.
+    v.battery.soc_start_pct = v.battery.soc_min_pct + 0.0005;
+    let s = simulate_summary(&v, &c, &SimOptions::default()).unwrap();
+    assert_eq!(s.time_battery_limited_s, 1.0);
+    let served_w = 96.0 * 3.6 - 0.009 * 3.6 * 3.6;
+    assert!(rel(s.energy.unserved_kwh, (600.0 - served_w) / 3.6e6) < 1e-9);
+}
+
+#[test]
 fn regen_never_exceeds_the_braking_energy() {
     for name in ["udds", "wltc2", "kathmandu", "us06", "hwfet"] {
         let s = run(name, 1.0);
