@@ -3,7 +3,7 @@
 //! stderr is not a terminal; bars and spinners are drawn only on a terminal.
 
 use std::io::IsTerminal;
-use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::atomic::{AtomicU8, AtomicUsize, Ordering};
 use std::time::Duration;
 
 use indicatif::{ProgressBar, ProgressStyle};
@@ -71,6 +71,24 @@ pub fn bar(total: u64, what: &str) -> ProgressBar {
     b.set_message(what.to_string());
     b.enable_steady_tick(Duration::from_millis(200));
     b
+}
+
+/// Runs `work` under a bar of `total` steps that follows the count `work` adds to (from any
+/// thread), cleared when it returns.
+pub fn counted<T>(total: u64, what: &str, work: impl FnOnce(&AtomicUsize) -> T) -> T {
+    let bar = bar(total, what);
+    let done = AtomicUsize::new(0);
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            while !bar.is_finished() {
+                bar.set_position(done.load(Ordering::Relaxed) as u64);
+                std::thread::sleep(Duration::from_millis(100));
+            }
+        });
+        let out = work(&done);
+        bar.finish_and_clear();
+        out
+    })
 }
 
 /// A spinner for work of unknown length, with a count of what is done; hidden unless

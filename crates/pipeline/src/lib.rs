@@ -24,6 +24,7 @@ pub mod checks;
 pub mod energy;
 pub mod files;
 pub mod folder;
+pub mod ingest_job;
 pub mod mcap;
 pub mod report;
 pub mod results;

@@ -5,16 +5,15 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
-use drivecycle_ingest::names::{report_path, slug, with_part};
 use drivecycle_ingest::{
-    apply_privacy, expand_inputs, ingest_path, stream_path, CleanOptions, CleanReport, ColumnMap,
-    FileOutcome, Format, IngestError, PrivacyOptions, PrivacyReport, ReadOptions, SpeedUnit,
-    StreamOutcome, Trace, TracePoint, TraceSink,
+    CleanOptions, ColumnMap, Format, ReadOptions, SpeedUnit, TracePoint, TraceSink,
+};
+use drivecycle_pipeline::ingest_job::{
+    FileBytes, IngestJob, IngestOptions, Outputs, Summary, TraceBody, TraceFiles, TraceFormat,
 };
 use drivecycle_trace::{Columns, TraceWriter};
-use rayon::prelude::*;
 
-use crate::output::{is_stdout, prepare, prepare_json, Pending, Spool};
+use crate::output::{is_stdout, prepare, Pending, Spool};
 
 #[derive(Subcommand)]
 pub enum Commands {
@@ -153,64 +152,6 @@ pub struct IngestArgs {
     json: bool,
 }
 
-/// Where `ingest` writes (see `IngestArgs::plan`).
-struct Plan {
-    /// The extension of the trace files.
-    ext: &'static str,
-    /// One named input file and an output that looks like a file: write exactly there.
-    file_mode: bool,
-    /// Into a folder, Parquet is one partitioned table and one reports table.
-    table: bool,
-}
-
-/// One written trace, for the summary.
-#[derive(serde::Serialize)]
-struct Written {
-    input: String,
-    part: String,
-    output: String,
-    report: String,
-    samples: usize,
-    segments: usize,
-    duration_s: f64,
-    distance_km: f64,
-    max_speed_kmh: f64,
-    filled_share: f64,
-    fixes_read: usize,
-    fixes_dropped: usize,
-    /// What `--privacy` removed, s and m (the other figures are of the trace written).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    privacy_removed_s: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    privacy_removed_m: Option<f64>,
-    /// Gaps the cleaner split the trace at.
-    gaps_split: usize,
-    /// Resampled samples whose speed the cleaner capped (the report's `capped_gaps` says which
-    /// bound held them).
-    speeds_capped: usize,
-}
-
-#[derive(serde::Serialize)]
-struct Failed {
-    input: String,
-    error: String,
-}
-
-#[derive(serde::Serialize)]
-struct Summary {
-    files: usize,
-    files_ok: usize,
-    files_failed: usize,
-    written: Vec<Written>,
-    /// Whole files that gave no trace.
-    failed: Vec<Failed>,
-    /// Tracks inside otherwise good files that could not be cleaned (a bus with one ping, …).
-    skipped_tracks: Vec<Failed>,
-    /// Traces that were cleaned but could not be written (neither the trace nor its report is).
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    write_failed: Vec<Failed>,
-}
-
 impl Commands {
     pub fn run(self) -> anyhow::Result<()> {
         let Commands::Ingest(a) = self;
@@ -261,310 +202,45 @@ impl IngestArgs {
         Ok((read, clean))
     }
 
-    fn format(&self) -> OutFormat {
-        self.format
-            .unwrap_or(if crate::parquet::wants_parquet(&self.output) {
-                OutFormat::Parquet
-            } else {
-                OutFormat::Csv
-            })
+    fn format(&self) -> TraceFormat {
+        match self.format {
+            Some(OutFormat::Csv) => TraceFormat::Csv,
+            Some(OutFormat::Parquet) => TraceFormat::Parquet,
+            Some(OutFormat::Mcap) => TraceFormat::Mcap,
+            None if crate::parquet::wants_parquet(&self.output) => TraceFormat::Parquet,
+            None => TraceFormat::Csv,
+        }
     }
 
     fn run(self) -> anyhow::Result<()> {
         let (read, clean) = self.options()?;
         let privacy = self.privacy.options()?;
-        let files = expand_inputs(&self.inputs)?;
-        if files.is_empty() {
-            bail!("no GPS files in {}", display_list(&self.inputs));
-        }
-        let Plan {
-            ext,
-            file_mode,
-            table,
-        } = self.plan(&files)?;
-        let outcomes = self.read_all(&files, &read, &clean, privacy.as_ref(), file_mode);
-        let mut summary = Summary {
-            files: outcomes.len(),
-            files_ok: 0,
-            files_failed: 0,
-            written: Vec::new(),
-            failed: Vec::new(),
-            skipped_tracks: Vec::new(),
-            write_failed: Vec::new(),
-        };
-        let mut used_names = std::collections::HashSet::new();
-        let mut report_rows: Vec<ReportRow> = Vec::new();
-        for o in outcomes {
-            let input = o.path.display().to_string();
-            let reason = failure_reason(&o);
-            let mut ok = Vec::new();
-            for t in o.tracks.into_iter().flatten() {
-                match t {
-                    Ok(t) => ok.push(t),
-                    Err(e) => {
-                        report_rows.push(ReportRow::failed(&input, "", "track_failed", &e));
-                        summary.skipped_tracks.push(Failed {
-                            input: input.clone(),
-                            error: e.to_string(),
-                        })
-                    }
-                }
-            }
-            if ok.is_empty() {
-                report_rows.push(ReportRow::failed(&input, "", "failed", &reason));
-                summary.files_failed += 1;
-                summary.failed.push(Failed {
-                    input,
-                    error: reason,
-                });
-                continue;
-            }
-            let single = ok.len() == 1;
-            if !single && file_mode && is_stdout(&self.output) {
-                summary.write_failed.push(Failed {
-                    input: input.clone(),
-                    error: format!(
-                        "{} traces (one per track) cannot all go to stdout; name an output folder",
-                        ok.len()
-                    ),
-                });
-                continue;
-            }
-            for c in ok {
-                let (out, rep) = if file_mode {
-                    let out = if single {
-                        self.output.clone()
-                    } else {
-                        with_part(&self.output, &c.part)
-                    };
-                    let rep = match (&self.report, single) {
-                        (Some(r), true) => Some(r.clone()),
-                        (Some(r), false) => Some(with_part(r, &c.part)),
-                        (None, _) => report_beside(&out),
-                    };
-                    (out, rep)
-                } else {
-                    let stem = o
-                        .path
-                        .file_stem()
-                        .map(|s| s.to_string_lossy().into_owned())
-                        .unwrap_or_else(|| "trace".into());
-                    let mut name = if single || c.part.is_empty() {
-                        stem.clone()
-                    } else {
-                        format!("{stem}.{}", slug(&c.part))
-                    };
-                    if !used_names.insert(name.clone()) {
-                        let e = o
-                            .path
-                            .extension()
-                            .map(|s| s.to_string_lossy().into_owned())
-                            .unwrap_or_default();
-                        name = format!("{name}_{e}");
-                        used_names.insert(name.clone());
-                    }
-                    if table {
-                        // A hive partition value: one name per trace, no `=` or `/`.
-                        let mut source = slug(&name);
-                        let mut k = 2;
-                        while !used_names.insert(format!("source={source}")) {
-                            source = format!("{}_{k}", slug(&name));
-                            k += 1;
-                        }
-                        let out = self
-                            .output
-                            .join(TRACES_DIR)
-                            .join(format!("source={source}"))
-                            .join("part-0.parquet");
-                        (out, None)
-                    } else {
-                        let out = self.output.join(format!("{name}.{ext}"));
-                        let rep = self.output.join(format!("{name}.report.json"));
-                        (out, Some(rep))
-                    }
-                };
-                let written = self.written(&c, &input, single, &out, rep.as_deref(), table);
-                let source = out
-                    .parent()
-                    .and_then(|p| p.file_name())
-                    .and_then(|n| n.to_str())
-                    .and_then(|n| n.strip_prefix("source="))
-                    .map(str::to_string);
-                let mut row = ReportRow::ok(&input, source.filter(|_| table), &c.part, &c.report);
-                row.privacy_removed_s = written.privacy_removed_s;
-                row.privacy_removed_m = written.privacy_removed_m;
-                let part = c.part.clone();
-                // One trace that cannot be written does not stop the others.
-                if let Err(e) = self.write_outputs(c, &out, rep.as_deref()) {
-                    if crate::output::is_broken_pipe(&e) {
-                        return Err(e);
-                    }
-                    report_rows.push(ReportRow::failed(&input, &part, "not_written", &e));
-                    summary.write_failed.push(Failed {
-                        input: input.clone(),
-                        error: format!("{e:#}"),
-                    });
-                    continue;
-                }
-                report_rows.push(row);
-                summary.written.push(written);
-            }
-            summary.files_ok += 1;
-        }
-        if table {
-            let bytes = crate::parquet::records_bytes(&report_rows)?;
-            crate::output::write_file(&self.output.join(REPORTS_FILE), |w| {
-                Ok(w.write_all(&bytes)?)
-            })?;
-        }
-
-        self.finish(&summary, file_mode)
-    }
-
-    /// Where the traces go: one named file, or a folder (of CSV or MCAP files, or one
-    /// partitioned Parquet table); refuses flags that do not apply and outputs that are inputs.
-    fn plan(&self, files: &[PathBuf]) -> anyhow::Result<Plan> {
-        let ext = match self.format() {
-            OutFormat::Csv => "csv",
-            OutFormat::Parquet => "parquet",
-            OutFormat::Mcap => "mcap",
-        };
-        // One named input file and an output that looks like a file: write exactly there.
-        let file_mode = self.inputs.len() == 1
-            && !self.inputs[0].is_dir()
-            && !self.output.is_dir()
-            && (self.output.extension().is_some()
-                || is_stdout(&self.output)
-                || crate::output::is_stream(&self.output));
-        // Into a folder, Parquet is one partitioned table and one reports table.
-        let table = !file_mode && self.format() == OutFormat::Parquet;
-        if table && self.split_segments {
-            bail!("--split-segments does not apply to a Parquet folder: each trace's segments are its rows with the same `segment`, one table for all");
-        }
-        if !file_mode && self.report.is_some() {
-            bail!("--report names one report file; with several inputs or an output folder each trace gets `<name>.report.json`");
-        }
-        let known_outputs: Vec<PathBuf> = if file_mode {
-            std::iter::once(self.output.clone())
-                .chain(self.report.clone().or_else(|| report_beside(&self.output)))
-                .collect()
-        } else {
-            Vec::new()
-        };
-        crate::output::guard(
-            files.iter().map(PathBuf::as_path),
-            known_outputs.iter().map(PathBuf::as_path),
+        let mut files = Files;
+        let job = IngestJob::new(
+            IngestOptions {
+                inputs: self.inputs.clone(),
+                output: self.output.clone(),
+                report: self.report.clone(),
+                format: self.format(),
+                read,
+                clean,
+                privacy,
+                split_segments: self.split_segments,
+            },
+            &files,
         )?;
-        Ok(Plan {
-            ext,
-            file_mode,
-            table,
-        })
-    }
-
-    /// The summary's line of a trace about to be written to `out` (and `rep`).
-    fn written(
-        &self,
-        c: &Track,
-        input: &str,
-        single: bool,
-        out: &Path,
-        rep: Option<&Path>,
-        table: bool,
-    ) -> Written {
-        let (samples, segments, duration_s, distance_m, max_speed_kmh, filled_share) =
-            match (&c.privacy, &c.body) {
-                (Some(_), Body::Whole(t)) => figures(t),
-                _ => (
-                    c.report.samples,
-                    c.report.segments.len(),
-                    c.report.duration_s,
-                    c.report.distance_m,
-                    c.report.max_speed_kmh,
-                    c.report.filled_share,
-                ),
-            };
-        Written {
-            input: input.to_string(),
-            // The track's label only tells tracks of one file apart.
-            part: if single {
-                String::new()
-            } else {
-                c.part.clone()
-            },
-            output: out.display().to_string(),
-            report: match rep {
-                Some(r) => r.display().to_string(),
-                None if table => self.output.join(REPORTS_FILE).display().to_string(),
-                None => String::new(),
-            },
-            samples,
-            segments,
-            duration_s,
-            distance_km: distance_m / 1000.0,
-            max_speed_kmh,
-            filled_share,
-            fixes_read: c.report.fixes_read,
-            fixes_dropped: c.report.dropped.total(),
-            privacy_removed_s: c.privacy.as_ref().map(|p| p.removed_s),
-            privacy_removed_m: c.privacy.as_ref().map(|p| p.removed_m),
-            gaps_split: c.report.gaps.split.count,
-            speeds_capped: c.report.speeds_capped,
+        crate::output::guard(
+            job.files.iter().map(PathBuf::as_path),
+            job.known_outputs.iter().map(PathBuf::as_path),
+        )?;
+        let read = crate::term::counted(job.files.len() as u64, "ingest", |done| {
+            job.read(&files, done)
+        });
+        let done = job.write(read, &mut files)?;
+        if let Some(r) = &done.reports {
+            crate::output::write_file(&r.path, |w| Ok(w.write_all(&r.bytes)?))?;
         }
-    }
-
-    /// Reads and cleans every file, in parallel, with a progress bar of files done. A CSV
-    /// trace streams from the input to a temporary file, one track per cleaner, in memory
-    /// bounded whatever the input's size; MCAP and Parquet output and `--split-segments` and
-    /// `--privacy` need the whole trace.
-    fn read_all(
-        &self,
-        files: &[PathBuf],
-        read: &ReadOptions,
-        clean: &CleanOptions,
-        privacy: Option<&PrivacyOptions>,
-        file_mode: bool,
-    ) -> Vec<Outcome> {
-        let stream = self.format() == OutFormat::Csv && !self.split_segments && privacy.is_none();
-        let bar = crate::term::bar(files.len() as u64, "ingest");
-        let mut outcomes: Vec<Outcome> = if stream {
-            let near = if file_mode {
-                self.output.clone()
-            } else {
-                self.output.join("trace.csv")
-            };
-            files
-                .par_iter()
-                .map(|p| {
-                    let mut open = || Ok(Spooled::new(&near));
-                    let o = Outcome::from(stream_path(p, read, clean, &mut open));
-                    bar.inc(1);
-                    o
-                })
-                .collect()
-        } else {
-            files
-                .par_iter()
-                .map(|p| {
-                    let o = Outcome::from(ingest_path(p, read, clean));
-                    bar.inc(1);
-                    o
-                })
-                .collect()
-        };
-        bar.finish_and_clear();
-        if let Some(p) = privacy {
-            for o in &mut outcomes {
-                for t in o.tracks.iter_mut().flatten() {
-                    if let Ok(c) = t {
-                        if let Err(e) = c.scrub(p) {
-                            *t = Err(e);
-                        }
-                    }
-                }
-            }
-        }
-        outcomes
+        self.finish(&done.summary, job.file_mode)
     }
 
     /// Prints the summary and turns what failed into the command's outcome: some traces
@@ -604,247 +280,48 @@ impl IngestArgs {
         }
         Err(crate::exit::Partial(failed).into())
     }
+}
+
+/// The ingest job's outputs, by drivecycle-output's rules.
+struct Files;
+
+impl Outputs for Files {
+    type Spool = Spooled;
+
+    fn is_stdout(&self, path: &Path) -> bool {
+        is_stdout(path)
+    }
+
+    fn is_stream(&self, path: &Path) -> bool {
+        crate::output::is_stream(path)
+    }
+
+    fn spool(&self, near: &Path) -> Spooled {
+        Spooled::new(near)
+    }
 
     /// Writes a trace, its report and its segments: all of them or none.
-    fn write_outputs(&self, c: Track, out: &Path, rep: Option<&Path>) -> anyhow::Result<()> {
-        let trace = |p: &Path, t: &drivecycle_ingest::Trace| -> anyhow::Result<Pending> {
-            match self.format() {
-                OutFormat::Csv => prepare(p, |w| Ok(t.write_csv(w)?)),
-                OutFormat::Parquet => {
-                    // `prepare` creates the partition folder.
-                    let bytes = crate::parquet::trace_bytes(t)?;
-                    prepare(p, |w| Ok(w.write_all(&bytes)?))
-                }
-                OutFormat::Mcap => {
-                    let bytes = drivecycle_ingest::trace_to_mcap(t)?;
-                    prepare(p, |w| Ok(w.write_all(&bytes)?))
-                }
-            }
-        };
-        let (first, whole) = match c.body {
-            Body::Whole(t) => (trace(out, &t)?, Some(t)),
-            Body::Spooled(s) => (s.into_pending(out)?, None),
+    fn put(&mut self, files: TraceFiles<Spooled>) -> anyhow::Result<()> {
+        let bytes = |f: &FileBytes| prepare(&f.path, |w| Ok(w.write_all(&f.bytes)?));
+        let first = match files.body {
+            TraceBody::Bytes(b) => prepare(&files.path, |w| Ok(w.write_all(&b)?))?,
+            TraceBody::Spooled(s) => s.into_pending(&files.path)?,
         };
         let mut pending = vec![first];
-        if let Some(rep) = rep {
-            let full = FullReport {
-                clean: &c.report,
-                privacy: c.privacy.as_ref(),
-            };
-            pending.push(prepare_json(rep, &full)?);
+        if let Some(r) = &files.report {
+            pending.push(bytes(r)?);
         }
-        let split = self.split_segments && c.report.segments.len() > 1;
-        if let (true, Some(t)) = (split, whole) {
-            for (i, seg) in t.split_segments().iter().enumerate() {
-                pending.push(trace(&with_part(out, &format!("seg{i}")), seg)?);
-            }
+        for seg in &files.segments {
+            pending.push(bytes(seg)?);
         }
         for p in pending {
             p.commit()?;
         }
         Ok(())
     }
-}
 
-/// A trace's `*.report.json`: the cleaner's report (of the trace before `--privacy`), and what
-/// `--privacy` then removed.
-#[derive(serde::Serialize)]
-struct FullReport<'a> {
-    #[serde(flatten)]
-    clean: &'a CleanReport,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    privacy: Option<&'a PrivacyReport>,
-}
-
-/// Samples, segments, duration (s), distance (m), top speed (km/h) and filled share of a trace.
-fn figures(t: &Trace) -> (usize, usize, f64, f64, f64, f64) {
-    let filled = t.points.iter().filter(|p| p.filled).count();
-    (
-        t.len(),
-        t.segments().count(),
-        t.duration_s(),
-        t.distance_m(),
-        t.points.iter().map(|p| p.speed_mps).fold(0.0, f64::max) * 3.6,
-        if t.is_empty() {
-            0.0
-        } else {
-            filled as f64 / t.len() as f64
-        },
-    )
-}
-
-/// The folder of the partitioned trace table, under the output folder.
-const TRACES_DIR: &str = "traces";
-/// The reports table, in the output folder.
-const REPORTS_FILE: &str = "reports.parquet";
-
-/// One row of `reports.parquet`: a track written (`ok`), a track that could not be cleaned
-/// (`track_failed`) or written (`not_written`), or a file that gave no trace (`failed`).
-#[derive(serde::Serialize)]
-struct ReportRow {
-    /// The partition value of the track's rows in `traces/` (null when not written).
-    source: Option<String>,
-    file: String,
-    part: String,
-    status: &'static str,
-    reason: Option<String>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    fixes_read: Option<usize>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    fixes_kept: Option<usize>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    dropped: Option<drivecycle_ingest::Dropped>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    segments: Option<usize>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    samples: Option<usize>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    distance_m: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    duration_s: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    max_speed_kmh: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    filled_share: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    privacy_removed_s: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    privacy_removed_m: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    gaps_split: Option<usize>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    speeds_capped: Option<usize>,
-}
-
-impl ReportRow {
-    fn ok(file: &str, source: Option<String>, part: &str, r: &CleanReport) -> Self {
-        ReportRow {
-            source,
-            file: file.to_string(),
-            part: part.to_string(),
-            status: "ok",
-            reason: None,
-            fixes_read: Some(r.fixes_read),
-            fixes_kept: Some(r.fixes_kept),
-            dropped: Some(r.dropped.clone()),
-            segments: Some(r.segments.len()),
-            samples: Some(r.samples),
-            distance_m: Some(r.distance_m),
-            duration_s: Some(r.duration_s),
-            max_speed_kmh: Some(r.max_speed_kmh),
-            filled_share: Some(r.filled_share),
-            privacy_removed_s: None,
-            privacy_removed_m: None,
-            gaps_split: Some(r.gaps.split.count),
-            speeds_capped: Some(r.speeds_capped),
-        }
-    }
-
-    fn failed(file: &str, part: &str, status: &'static str, why: &dyn std::fmt::Display) -> Self {
-        ReportRow {
-            source: None,
-            file: file.to_string(),
-            part: part.to_string(),
-            status,
-            reason: Some(format!("{why:#}")),
-            fixes_read: None,
-            fixes_kept: None,
-            dropped: None,
-            segments: None,
-            samples: None,
-            distance_m: None,
-            duration_s: None,
-            max_speed_kmh: None,
-            filled_share: None,
-            privacy_removed_s: None,
-            privacy_removed_m: None,
-            gaps_split: None,
-            speeds_capped: None,
-        }
-    }
-}
-
-/// One cleaned track on its way out.
-struct Track {
-    part: String,
-    report: CleanReport,
-    body: Body,
-    /// What `--privacy` removed from the body.
-    privacy: Option<PrivacyReport>,
-}
-
-impl Track {
-    /// Applies `--privacy` to a trace held whole; a trace it leaves empty is an error.
-    fn scrub(&mut self, o: &PrivacyOptions) -> Result<(), IngestError> {
-        let Body::Whole(t) = &self.body else {
-            return Ok(());
-        };
-        let (t, r) = apply_privacy(t, o);
-        if t.is_empty() {
-            return Err(IngestError::Unusable {
-                origin: self.report.name.clone(),
-                message: format!(
-                    "--privacy: each of its {} segment(s) stays within {} m of where it begins or ends; nothing is left to publish",
-                    r.segments.len(),
-                    o.radius_m
-                ),
-            });
-        }
-        self.body = Body::Whole(t);
-        self.privacy = Some(r);
-        Ok(())
-    }
-}
-
-/// A cleaned track's samples: held whole, or already written to a temporary file.
-enum Body {
-    Whole(Trace),
-    Spooled(Spooled),
-}
-
-/// What became of one input file, read whole or streamed.
-struct Outcome {
-    path: PathBuf,
-    tracks: Result<Vec<Result<Track, IngestError>>, IngestError>,
-}
-
-impl From<FileOutcome> for Outcome {
-    fn from(o: FileOutcome) -> Self {
-        Outcome {
-            path: o.path,
-            tracks: o.tracks.map(|ts| {
-                ts.into_iter()
-                    .map(|t| {
-                        t.map(|c| Track {
-                            part: c.part,
-                            report: c.report,
-                            body: Body::Whole(c.trace),
-                            privacy: None,
-                        })
-                    })
-                    .collect()
-            }),
-        }
-    }
-}
-
-impl From<StreamOutcome<Spooled>> for Outcome {
-    fn from(o: StreamOutcome<Spooled>) -> Self {
-        Outcome {
-            path: o.path,
-            tracks: o.tracks.map(|ts| {
-                ts.into_iter()
-                    .map(|t| {
-                        t.map(|s| Track {
-                            part: s.part,
-                            report: s.report,
-                            body: Body::Spooled(s.sink),
-                            privacy: None,
-                        })
-                    })
-                    .collect()
-            }),
-        }
+    fn stops(&self, e: &anyhow::Error) -> bool {
+        crate::output::is_broken_pipe(e)
     }
 }
 
@@ -881,33 +358,6 @@ impl TraceSink for Spooled {
             }
         }
     }
-}
-
-/// Why a file gave no trace: the read error, or each track's cleaning error.
-fn failure_reason(o: &Outcome) -> String {
-    match &o.tracks {
-        Err(e) => e.to_string(),
-        Ok(t) if t.is_empty() => format!("{}: no tracks", o.path.display()),
-        Ok(t) => t
-            .iter()
-            .filter_map(|r| r.as_ref().err())
-            .map(|e| e.to_string())
-            .collect::<Vec<_>>()
-            .join("; "),
-    }
-}
-
-/// The report beside a trace: none for stdout (unless --report names one), nor for a device or
-/// FIFO (`-o /dev/null`: no `/dev/null.report.json`).
-fn report_beside(out: &Path) -> Option<PathBuf> {
-    (!is_stdout(out) && !crate::output::is_stream(out)).then(|| report_path(out))
-}
-
-fn display_list(p: &[PathBuf]) -> String {
-    p.iter()
-        .map(|p| p.display().to_string())
-        .collect::<Vec<_>>()
-        .join(", ")
 }
 
 /// The label column of the summary; the figures take the other 66 of 80 columns.
