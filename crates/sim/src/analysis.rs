@@ -249,6 +249,28 @@ pub fn analyze(v: &Vehicle, cycle: &Cycle) -> Analysis {
     }
 }
 
+/// A vehicle's per-gear analysis on several cycles (`drivecycle analyze`): the speed in each
+/// gear, each cycle's demand, and the gear to couple in.
+#[derive(Debug, Clone, Serialize)]
+pub struct GearReport {
+    /// The vehicle's name.
+    pub vehicle: String,
+    pub gear_speeds: Vec<GearSpeeds>,
+    pub cycles: Vec<Analysis>,
+    pub recommendation: GearChoice,
+}
+
+/// [`analyze`] on every cycle, [`gear_speeds`] and [`recommend_gear`] from them.
+pub fn gear_report(v: &Vehicle, cycles: &[Cycle]) -> GearReport {
+    let analyses: Vec<Analysis> = cycles.iter().map(|c| analyze(v, c)).collect();
+    GearReport {
+        vehicle: v.name.clone(),
+        gear_speeds: gear_speeds(v),
+        recommendation: recommend_gear(&analyses),
+        cycles: analyses,
+    }
+}
+
 /// The gear to couple the motor in, and why.
 #[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct GearChoice {

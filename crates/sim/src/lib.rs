@@ -28,13 +28,13 @@ pub mod table;
 mod vehicle;
 
 pub use analysis::{
-    analyze, gear_speeds, recommend_gear, traction_force_n, Analysis, Decider, GearChoice,
-    GearDemand, GearSpeeds, Limit, Violation,
+    analyze, gear_report, gear_speeds, recommend_gear, traction_force_n, Analysis, Decider,
+    GearChoice, GearDemand, GearReport, GearSpeeds, Limit, Violation,
 };
 pub use error::SimError;
 pub use forward::{simulate, simulate_summary, EnergyFlows, SimOptions, SimResult, Step, Summary};
 pub use sizing::{size_battery, CellSpec, SizingBasis, SizingRequest, SizingResult};
-pub use sweep::{sweep, Param, SweepRow};
+pub use sweep::{sweep, sweep_counted, Param, SweepRow};
 pub use vehicle::{
     air_density_kg_m3, AirDensity, Ambient, Aux, Axles, Battery, Body, Brakes, Cells,
     ControllerKind, Driveline, DrivenAxle, Driver, Gearbox, LimitMode, Limits, Mass, Motor, Ocv,

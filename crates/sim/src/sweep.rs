@@ -3,6 +3,7 @@
 //! Runs are independent and spread over all cores.
 
 use std::str::FromStr;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use drivecycle_cycle::Cycle;
 use rayon::prelude::*;
@@ -184,6 +185,26 @@ pub fn sweep(
         .collect()
 }
 
+/// [`sweep`] one value at a time on all cores, adding each value's runs to `done` as they
+/// finish (a front end draws the count); rows in value order, then cycle order.
+pub fn sweep_counted(
+    v: &Vehicle,
+    param: Param,
+    values: &[f64],
+    cycles: &[Cycle],
+    done: &AtomicUsize,
+) -> Result<Vec<SweepRow>, SimError> {
+    let rows = values
+        .par_iter()
+        .map(|&x| {
+            let r = sweep(v, param, &[x], cycles);
+            done.fetch_add(cycles.len(), Ordering::Relaxed);
+            r
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(rows.into_iter().flatten().collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -235,5 +256,16 @@ mod tests {
             Param::Gear.values(1.0, 5.0, 9).unwrap(),
             [1.0, 2.0, 3.0, 4.0, 5.0]
         );
+    }
+
+    #[test]
+    fn the_counted_sweep_gives_the_rows_of_the_sweep_and_counts_every_run() {
+        let v = Vehicle::default_study();
+        let cycles = [Cycle::load("hwfet").unwrap(), Cycle::load("wltc2").unwrap()];
+        let vals = Param::MassKg.values(1400.0, 1800.0, 3).unwrap();
+        let done = AtomicUsize::new(0);
+        let counted = sweep_counted(&v, Param::MassKg, &vals, &cycles, &done).unwrap();
+        assert_eq!(counted, sweep(&v, Param::MassKg, &vals, &cycles).unwrap());
+        assert_eq!(done.load(Ordering::Relaxed), 6);
     }
 }

@@ -526,6 +526,16 @@ pub struct Driver {
     pub ki_per_m: f64,
 }
 
+impl Driver {
+    /// Switches to `kind`; a PI driver with no integral gain set gets 0.5 per metre.
+    pub fn set_controller(&mut self, kind: ControllerKind) {
+        self.controller = kind;
+        if kind == ControllerKind::Pi && self.ki_per_m == 0.0 {
+            self.ki_per_m = 0.5;
+        }
+    }
+}
+
 /// The allowed range of one parameter.
 #[derive(Clone, Copy)]
 enum Allowed {

@@ -8,12 +8,9 @@ use anyhow::Context;
 use clap::{Args, Subcommand, ValueEnum};
 use drivecycle_cycle::Cycle;
 use drivecycle_sim::{
-    analyze, gear_speeds, recommend_gear, simulate, size_battery, sweep, Analysis, CellSpec,
-    ControllerKind, Param, SimOptions, SizingBasis, SizingRequest, Summary, Vehicle,
-    DEFAULT_VEHICLE_TOML,
+    gear_report, simulate, size_battery, sweep_counted, CellSpec, ControllerKind, Param,
+    SimOptions, SizingBasis, SizingRequest, Summary, Vehicle, DEFAULT_VEHICLE_TOML,
 };
-
-use rayon::prelude::*;
 
 use crate::output::{print_json, write_file, write_json};
 
@@ -267,14 +264,6 @@ fn run_vehicle(a: VehicleArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-#[derive(serde::Serialize)]
-struct AnalyzeOut<'a> {
-    vehicle: &'a str,
-    gear_speeds: Vec<drivecycle_sim::GearSpeeds>,
-    cycles: &'a [Analysis],
-    recommendation: drivecycle_sim::GearChoice,
-}
-
 fn run_analyze(a: AnalyzeArgs) -> anyhow::Result<()> {
     let v = a.vehicle.load()?;
     let cycles: Vec<Cycle> = a
@@ -282,16 +271,9 @@ fn run_analyze(a: AnalyzeArgs) -> anyhow::Result<()> {
         .iter()
         .map(|c| load_cycle(c))
         .collect::<anyhow::Result<_>>()?;
-    let analyses: Vec<Analysis> = cycles.iter().map(|c| analyze(&v, c)).collect();
-    let choice = recommend_gear(&analyses);
-    let speeds = gear_speeds(&v);
+    let report = gear_report(&v, &cycles);
     if a.json {
-        return print_json(&AnalyzeOut {
-            vehicle: &v.name,
-            gear_speeds: speeds,
-            cycles: &analyses,
-            recommendation: choice,
-        });
+        return print_json(&report);
     }
     let mut out = std::io::stdout().lock();
     writeln!(
@@ -314,14 +296,14 @@ fn run_analyze(a: AnalyzeArgs) -> anyhow::Result<()> {
         format!("@{:.0}rpm_kmh", v.motor.max_speed_rpm),
         format!("@{:.0}rpm_kmh", v.motor.base_speed_rpm)
     )?;
-    for s in &speeds {
+    for s in &report.gear_speeds {
         writeln!(
             out,
             "{:>4} {:>8.4} {:>14.3} {:>14.3}",
             s.gear, s.overall_ratio, s.speed_at_max_rpm_kmh, s.speed_at_base_rpm_kmh
         )?;
     }
-    for an in &analyses {
+    for an in &report.cycles {
         writeln!(out)?;
         writeln!(
             out,
@@ -359,7 +341,7 @@ fn run_analyze(a: AnalyzeArgs) -> anyhow::Result<()> {
         }
     }
     writeln!(out)?;
-    writeln!(out, "Recommended gear: {}", choice.reason)?;
+    writeln!(out, "Recommended gear: {}", report.recommendation.reason)?;
     Ok(())
 }
 
@@ -370,13 +352,10 @@ fn run_sim(a: SimArgs) -> anyhow::Result<()> {
     )?;
     let mut v = a.vehicle.load()?;
     if let Some(c) = a.controller {
-        v.driver.controller = match c {
+        v.driver.set_controller(match c {
             Controller::P => ControllerKind::P,
             Controller::Pi => ControllerKind::Pi,
-        };
-        if v.driver.controller == ControllerKind::Pi && v.driver.ki_per_m == 0.0 {
-            v.driver.ki_per_m = 0.5;
-        }
+        });
     }
     let cycle = load_cycle(&a.cycle)?;
     let opts = SimOptions {
@@ -585,21 +564,9 @@ fn run_sweep(a: SweepArgs) -> anyhow::Result<()> {
         .map(|c| load_cycle(c))
         .collect::<anyhow::Result<_>>()?;
     let values = param.values(a.from, a.to, a.steps)?;
-    // One value at a time on all cores, so the bar moves as each value's runs finish; the
-    // rows come in the order `sweep` gives them (value, then cycle).
-    let bar = crate::term::bar((values.len() * cycles.len()) as u64, "sweep");
-    let rows: Vec<drivecycle_sim::SweepRow> = values
-        .par_iter()
-        .map(|&x| {
-            let r = sweep(&v, param, &[x], &cycles);
-            bar.inc(cycles.len() as u64);
-            r
-        })
-        .collect::<Result<Vec<_>, _>>()?
-        .into_iter()
-        .flatten()
-        .collect();
-    bar.finish_and_clear();
+    let rows = crate::term::counted((values.len() * cycles.len()) as u64, "sweep", |done| {
+        sweep_counted(&v, param, &values, &cycles, done)
+    })?;
     let name = param.name();
     if let Some(p) = &a.out {
         write_file(p, |w| Ok(drivecycle_sim::csv::write_sweep(w, name, &rows)?))?;
