@@ -68,4 +68,12 @@ pub enum CycleError {
         /// The bundled names, comma separated.
         known: String,
     },
+    /// The statistics of one of several cycles could not be computed.
+    #[error("statistics of {name}")]
+    Of {
+        /// The cycle's name.
+        name: String,
+        /// Why.
+        source: Box<CycleError>,
+    },
 }

@@ -35,7 +35,8 @@ pub use microtrip::{
 };
 pub use resample::resample;
 pub use stats::{
-    population_stats, stats, CycleStats, Param, Safd, SafdBins, StatsOptions, Sums, Thresholds,
+    population_stats, stats, stats_each, CycleStats, Param, Safd, SafdBins, StatsOptions, Sums,
+    Thresholds,
 };
 pub use term::{ExternalTerm, PerKm, TermRow};
 pub use trace::{Cycle, KMH_PER_MPS};

@@ -812,6 +812,18 @@ impl Param {
         }
     }
 
+    /// The statistic as people read it: its name with the unit shown (`avg_speed_kmh`,
+    /// `max_accel_mps2`, `safd_diff_pct`) and `v`, in the parameter's SI unit, in that unit.
+    pub fn display(self, v: f64) -> (String, f64) {
+        match self.unit() {
+            "m/s" => (format!("{}_kmh", self.name()), v * KMH_PER_MPS),
+            "m/s²" => (format!("{}_mps2", self.name()), v),
+            "1/km" => (self.name().to_string(), v),
+            _ if self.is_distribution() => (format!("{}_diff_pct", self.name()), v),
+            _ => (self.name().to_string(), v),
+        }
+    }
+
     /// A distribution difference from the population (SAFD, VSP) rather than a value: its
     /// population value is 0 and the candidate's is the difference itself, %.
     pub fn is_distribution(self) -> bool {
@@ -938,6 +950,19 @@ pub(crate) fn cut(t: &[f64], v: &[f64], th: &Thresholds) -> Cuts {
         ends_in_stop,
     });
     Cuts { stops, spans }
+}
+
+/// [`stats`] of each cycle; an error names the cycle it concerns.
+pub fn stats_each(cycles: &[Cycle], opts: &StatsOptions) -> Result<Vec<CycleStats>, CycleError> {
+    cycles
+        .iter()
+        .map(|c| {
+            stats(c, opts).map_err(|e| CycleError::Of {
+                name: c.name.clone(),
+                source: Box::new(e),
+            })
+        })
+        .collect()
 }
 
 /// Statistics of a whole cycle or trace.
@@ -1443,5 +1468,31 @@ mod tests {
         assert_eq!(vsp_bin(39.99), VSP_BINS - 1);
         assert_eq!(vsp_bin(1e9), VSP_BINS - 1);
         assert_eq!(vsp_bin(f64::NAN), 0);
+    }
+
+    #[test]
+    fn stats_each_names_the_cycle_that_fails() {
+        let moving = Cycle::load("hwfet").unwrap();
+        let still = Cycle::new("parked", vec![0.0, 1.0, 2.0], vec![0.0; 3]).unwrap();
+        let o = StatsOptions::default();
+        assert_eq!(
+            stats_each(std::slice::from_ref(&moving), &o).unwrap()[0],
+            stats(&moving, &o).unwrap()
+        );
+        let e = stats_each(&[moving, still], &o).unwrap_err();
+        assert_eq!(e.to_string(), "statistics of parked");
+        let cause = std::error::Error::source(&e).unwrap().to_string();
+        assert!(cause.starts_with("parked:"), "{cause}");
+    }
+
+    #[test]
+    fn a_statistic_is_shown_in_km_h_or_as_a_difference() {
+        assert_eq!(
+            Param::AvgSpeed.display(10.0),
+            ("avg_speed_kmh".into(), 36.0)
+        );
+        assert_eq!(Param::MaxAccel.display(1.5), ("max_accel_mps2".into(), 1.5));
+        assert_eq!(Param::Safd.display(4.0), ("safd_diff_pct".into(), 4.0));
+        assert_eq!(Param::IdlePct.display(12.0), ("idle_pct".into(), 12.0));
     }
 }

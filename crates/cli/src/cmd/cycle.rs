@@ -333,17 +333,6 @@ fn load_all(names: &[String]) -> anyhow::Result<Vec<Cycle>> {
     Ok(out)
 }
 
-/// A statistic as people read it: label with unit and value in display units.
-fn display(p: Param, v: f64) -> (String, f64) {
-    match p.unit() {
-        "m/s" => (format!("{}_kmh", p.name()), v * KMH_PER_MPS),
-        "m/s²" => (format!("{}_mps2", p.name()), v),
-        "1/km" => (p.name().to_string(), v),
-        _ if p.is_distribution() => (format!("{}_diff_pct", p.name()), v),
-        _ => (p.name().to_string(), v),
-    }
-}
-
 /// A cycle's name for a table column: the file stem of a path (and `#K` for its segment K), at
 /// most `w` characters (the end).
 fn short(name: &str, w: usize) -> String {
@@ -406,10 +395,10 @@ fn print_stats_table(out: &mut impl Write, stats: &[CycleStats]) -> anyhow::Resu
         if p.is_distribution() {
             continue;
         }
-        let (label, _) = display(p, 0.0);
+        let (label, _) = p.display(0.0);
         let digits = if p.unit() == "m/s²" { 3 } else { 2 };
         row(out, &label, &|s| {
-            format!("{:.digits$}", display(p, s.value(p)).1)
+            format!("{:.digits$}", p.display(s.value(p)).1)
         })?;
     }
     row(out, "stops", &|s| s.stops.to_string())?;
@@ -420,19 +409,11 @@ fn print_stats_table(out: &mut impl Write, stats: &[CycleStats]) -> anyhow::Resu
     Ok(())
 }
 
-/// Statistics of each cycle, an error naming the cycle that fails.
-fn stats_of(cycles: &[Cycle], o: &StatsOptions) -> anyhow::Result<Vec<CycleStats>> {
-    cycles
-        .iter()
-        .map(|c| drivecycle_cycle::stats(c, o).with_context(|| format!("statistics of {}", c.name)))
-        .collect()
-}
-
 fn run_stats(a: StatsArgs) -> anyhow::Result<()> {
     let o = a.thresholds.options()?;
     report_inputs(&a.cycles);
     let cycles = load_all(&a.cycles)?;
-    let stats = stats_of(&cycles, &o)?;
+    let stats = drivecycle_cycle::stats_each(&cycles, &o)?;
     if let Some(p) = &a.output {
         write_table_or_json(&a.cycles, p, &stats, &stats)?;
     }
@@ -574,8 +555,8 @@ fn print_assessment_rows(
         "parameter", "population", "chosen", "deviation_%", "weight", "weighted_%"
     )?;
     for r in rows {
-        let (label, pop) = display(r.param, r.population);
-        let (_, cand) = display(r.param, r.candidate);
+        let (label, pop) = r.param.display(r.population);
+        let (_, cand) = r.param.display(r.candidate);
         let pop = if r.param.is_distribution() {
             "-".to_string()
         } else {
@@ -890,7 +871,7 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
     inputs.extend(report_inputs(&a.population));
     let cycles = load_all(&a.cycles)?;
     if a.population.is_empty() {
-        let stats = stats_of(&cycles, &o)?;
+        let stats = drivecycle_cycle::stats_each(&cycles, &o)?;
         if a.json {
             return crate::output::print_json(&CompareJson {
                 inputs,
@@ -925,7 +906,7 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
     }
     writeln!(out)?;
     for (i, p) in Param::ALL.into_iter().enumerate() {
-        let (label, pv) = display(p, pop.value(p));
+        let (label, pv) = p.display(pop.value(p));
         let pv = if p.is_distribution() {
             "-".into()
         } else {
@@ -934,7 +915,7 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
         write!(out, "{label:<24} {pv:>12} {:>6}", weights.get(p))?;
         for (_, asm) in &results {
             let row = &asm.rows[i];
-            let (_, cv) = display(p, row.candidate);
+            let (_, cv) = p.display(row.candidate);
             let cell = if p.is_distribution() {
                 format!("{cv:.2}")
             } else {
