@@ -531,3 +531,152 @@ pub(crate) fn search(
     }
     Ok((MarkovFound { best, rejected }, info))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One trace at a 2 s step: rest, up to 2 and 4 m/s, hold, down, rest. With the idle speed
+    /// at 2 m/s and 5 km/h (1.3889 m/s) speed bins, 0.25 m/s² acceleration bins, order 1, its
+    /// seven samples (v, a = Δv / 2 s) are the states, in order of first sight:
+    /// s0 (idle, 0) at 0 m/s twice, s1 (idle, +4) at 0, s2 (bin 1, +4) at 2 (2 is not below the
+    /// idle speed, and (2 − 2) / 1.3889 floors to 0, + 1), s3 (bin 2, 0) at 4, s4 (bin 2, −4) at
+    /// 4, s5 (bin 1, −4) at 2: one ring s0 → s1 → … → s5 → s0 of six transitions, each seen once.
+    fn ring() -> (Chain, MarkovInfo) {
+        let c = Cycle::new(
+            "ring",
+            (0..8).map(|i| 2.0 * f64::from(i)).collect(),
+            vec![0.0, 0.0, 2.0, 4.0, 4.0, 2.0, 0.0, 0.0],
+        )
+        .unwrap();
+        let o = MarkovOptions {
+            step_s: 2.0,
+            ..MarkovOptions::default()
+        };
+        Chain::learn(&[c], &o, 2.0).unwrap()
+    }
+
+    #[test]
+    fn a_chain_learnt_from_a_ring_is_that_ring() {
+        let (ch, info) = ring();
+        let w = 5.0 / KMH_PER_MPS;
+        assert_eq!(ch.speed_bin, [0, 0, 1, 2, 2, 1]);
+        // Mean accelerations, m/s²: Δv / 2 s of each state's samples.
+        assert_eq!(ch.mean_accel, [0.0, 1.0, 1.0, 0.0, -1.0, -1.0]);
+        // Each row one way on (cumulative count 1), the ring closed at s5 → s0.
+        let rows: Vec<Vec<(u32, f64)>> = (0..6).map(|s| vec![((s + 1) % 6, 1.0)]).collect();
+        assert_eq!(ch.rows, rows);
+        assert_eq!((ch.start, ch.v_max, ch.step), (0, 4.0, 2.0));
+        assert!((ch.width - w).abs() < 1e-15);
+        assert_eq!((info.states, info.transitions), (6, 6));
+        // Observed: 3 of 7 samples idle (s0 twice, s1); mean speed 12 / 7 m/s.
+        assert!((info.observed_idle_pct - 300.0 / 7.0).abs() < 1e-12);
+        assert!((info.observed_mean_speed_kmh - 12.0 / 7.0 * 3.6).abs() < 1e-12);
+        // Stationary: a ring is uniform, 1/6 each; 2 of 6 idle; mean speed (2+4+4+2)/6 m/s.
+        assert!((info.stationary_idle_pct - 100.0 / 3.0).abs() < 1e-9);
+        assert!((info.stationary_mean_speed_kmh - 2.0 * 3.6).abs() < 1e-9);
+        // Speed bins: idle below 2 m/s, then 1.3889 m/s wide from there.
+        assert_eq!(ch.bin_range(0), (0.0, 2.0 * 0.999));
+        let (lo, hi) = ch.bin_range(2);
+        assert!((lo - (2.0 + w)).abs() < 1e-15 && (hi - (2.0 + 2.0 * w)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_walk_on_the_ring_drives_its_speeds_back() {
+        let (ch, _) = ring();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let (mut t, mut v) = (Vec::new(), Vec::new());
+        // From s0: s1 at rest; s2 at 0 + 1 m/s² × 2 s = 2 (bin 1 is [2, 3.39)); s3 at 2 + 2 = 4
+        // (bin 2 is [3.39, 4.78)); s4 holds 4 (s3's mean acceleration is 0); s5 at 4 − 2 = 2;
+        // s0 at rest at 12 s, within [10, 20] s: accepted.
+        assert!(ch.walk(&mut rng, 10.0, 20.0, &mut t, &mut v));
+        assert_eq!(t, [0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0]);
+        assert_eq!(v, [0.0, 0.0, 2.0, 4.0, 4.0, 2.0, 0.0]);
+        // At rest only at 12 s, past a 10 s limit: rejected.
+        assert!(!ch.walk(&mut rng, 5.0, 10.0, &mut t, &mut v));
+    }
+
+    #[test]
+    fn a_population_without_a_transition_cannot_teach_a_chain() {
+        // Two samples at rest: one state and no transition between two.
+        let c = Cycle::new("still", vec![0.0, 1.0], vec![0.0, 0.0]).unwrap();
+        let e = Chain::learn(&[c], &MarkovOptions::default(), 0.5)
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("too short"), "{e}");
+    }
+
+    #[test]
+    fn unusable_markov_options_are_refused_each_by_itself() {
+        let c = Cycle::new(
+            "c",
+            (0..8).map(|i| 2.0 * f64::from(i)).collect(),
+            vec![0.0, 0.0, 2.0, 4.0, 4.0, 2.0, 0.0, 0.0],
+        )
+        .unwrap();
+        let d = MarkovOptions::default();
+        let bad = [
+            MarkovOptions {
+                speed_bin_kmh: 0.0,
+                ..d
+            },
+            MarkovOptions {
+                speed_bin_kmh: f64::INFINITY,
+                ..d
+            },
+            MarkovOptions {
+                speed_bin_kmh: f64::NAN,
+                ..d
+            },
+            MarkovOptions {
+                accel_bin_mps2: 0.0,
+                ..d
+            },
+            MarkovOptions {
+                accel_bin_mps2: f64::INFINITY,
+                ..d
+            },
+            MarkovOptions { order: 0, ..d },
+            MarkovOptions {
+                order: MAX_ORDER + 1,
+                ..d
+            },
+            MarkovOptions {
+                max_safd_pct: Some(0.0),
+                ..d
+            },
+            MarkovOptions {
+                max_safd_pct: Some(f64::INFINITY),
+                ..d
+            },
+        ];
+        for o in bad {
+            let e = Chain::learn(std::slice::from_ref(&c), &o, 0.5).err();
+            assert!(
+                matches!(e, Some(CycleError::Options { .. })),
+                "{o:?} gave {e:?}"
+            );
+        }
+        for o in [
+            d,
+            MarkovOptions {
+                order: MAX_ORDER,
+                max_safd_pct: Some(50.0),
+                ..d
+            },
+        ] {
+            assert!(
+                Chain::learn(std::slice::from_ref(&c), &o, 0.5).is_ok(),
+                "{o:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn options_without_an_order_are_first_order() {
+        let o: MarkovOptions =
+            serde_json::from_str(r#"{"step_s": 1, "speed_bin_kmh": 5, "accel_bin_mps2": 0.25}"#)
+                .unwrap();
+        assert_eq!(o, MarkovOptions::default());
+    }
+}
