@@ -541,7 +541,8 @@ mod tests {
     /// seven samples (v, a = Δv / 2 s) are the states, in order of first sight:
     /// s0 (idle, 0) at 0 m/s twice, s1 (idle, +4) at 0, s2 (bin 1, +4) at 2 (2 is not below the
     /// idle speed, and (2 − 2) / 1.3889 floors to 0, + 1), s3 (bin 2, 0) at 4, s4 (bin 2, −4) at
-    /// 4, s5 (bin 1, −4) at 2: one ring s0 → s1 → … → s5 → s0 of six transitions, each seen once.
+    /// 4, s5 (bin 1, −4) at 2: one ring s0 → s1 → … → s5 → s0 of six transitions. The
+    /// population is the trace twice, so each state's means are over two samples or more.
     fn ring() -> (Chain, MarkovInfo) {
         let c = Cycle::new(
             "ring",
@@ -553,7 +554,7 @@ mod tests {
             step_s: 2.0,
             ..MarkovOptions::default()
         };
-        Chain::learn(&[c], &o, 2.0).unwrap()
+        Chain::learn(&[c.clone(), c], &o, 2.0).unwrap()
     }
 
     #[test]
@@ -563,13 +564,14 @@ mod tests {
         assert_eq!(ch.speed_bin, [0, 0, 1, 2, 2, 1]);
         // Mean accelerations, m/s²: Δv / 2 s of each state's samples.
         assert_eq!(ch.mean_accel, [0.0, 1.0, 1.0, 0.0, -1.0, -1.0]);
-        // Each row one way on (cumulative count 1), the ring closed at s5 → s0.
-        let rows: Vec<Vec<(u32, f64)>> = (0..6).map(|s| vec![((s + 1) % 6, 1.0)]).collect();
+        // Each row one way on, seen once in each trace (cumulative count 2); the ring closes
+        // at s5 → s0.
+        let rows: Vec<Vec<(u32, f64)>> = (0..6).map(|s| vec![((s + 1) % 6, 2.0)]).collect();
         assert_eq!(ch.rows, rows);
         assert_eq!((ch.start, ch.v_max, ch.step), (0, 4.0, 2.0));
         assert!((ch.width - w).abs() < 1e-15);
         assert_eq!((info.states, info.transitions), (6, 6));
-        // Observed: 3 of 7 samples idle (s0 twice, s1); mean speed 12 / 7 m/s.
+        // Observed: 6 of 14 samples idle (s0 four times, s1 twice); mean speed 24 / 14 m/s.
         assert!((info.observed_idle_pct - 300.0 / 7.0).abs() < 1e-12);
         assert!((info.observed_mean_speed_kmh - 12.0 / 7.0 * 3.6).abs() < 1e-12);
         // Stationary: a ring is uniform, 1/6 each; 2 of 6 idle; mean speed (2+4+4+2)/6 m/s.
