@@ -166,6 +166,15 @@ pub fn fit_80(text: &str) -> String {
     out
 }
 
+/// The notes of a library call (`drivecycle_pipeline::commands`) as [`note`]s, as they come.
+pub struct Notes;
+
+impl drivecycle_pipeline::Progress for Notes {
+    fn note(&mut self, line: &str) {
+        note(line);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::fit_80;

@@ -21,6 +21,7 @@
 #![forbid(unsafe_code)]
 
 pub mod checks;
+pub mod commands;
 pub mod energy;
 pub mod files;
 pub mod folder;

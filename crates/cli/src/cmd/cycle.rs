@@ -4,15 +4,14 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use anyhow::Context;
 use clap::{Args, Subcommand, ValueEnum};
 use drivecycle_cycle::{
-    build::compare, split_population, BuildOptions, BuildResult, Cycle, CycleStats, Gates,
-    Grouping, Groups, MarkovOptions, Method, Param, SafdBins, Source, StatsOptions, Thresholds,
-    Weights, KMH_PER_MPS,
+    BuildOptions, BuildResult, CycleStats, Gates, Grouping, Groups, MarkovOptions, Method, Param,
+    SafdBins, Source, StatsOptions, Thresholds, Weights, KMH_PER_MPS,
 };
+use drivecycle_pipeline::commands::{self, load_all};
 
-use super::gates::{print_warnings, report_inputs, screen_population, InputSummary};
+use crate::term::Notes;
 
 #[derive(Subcommand)]
 pub enum Commands {
@@ -323,16 +322,6 @@ impl Commands {
     }
 }
 
-/// Every cycle or trace named, each segment of a trace CSV as its own member: the time
-/// between segments is the logger's silence, never driving.
-fn load_all(names: &[String]) -> anyhow::Result<Vec<Cycle>> {
-    let mut out = Vec::new();
-    for n in names {
-        out.extend(Cycle::load_segments(n).with_context(|| format!("loading {n}"))?);
-    }
-    Ok(out)
-}
-
 /// A cycle's name for a table column: the file stem of a path (and `#K` for its segment K), at
 /// most `w` characters (the end).
 fn short(name: &str, w: usize) -> String {
@@ -411,7 +400,7 @@ fn print_stats_table(out: &mut impl Write, stats: &[CycleStats]) -> anyhow::Resu
 
 fn run_stats(a: StatsArgs) -> anyhow::Result<()> {
     let o = a.thresholds.options()?;
-    report_inputs(&a.cycles);
+    commands::input_summaries(&a.cycles, &mut Notes);
     let cycles = load_all(&a.cycles)?;
     let stats = drivecycle_cycle::stats_each(&cycles, &o)?;
     if let Some(p) = &a.output {
@@ -454,14 +443,6 @@ fn write_table_or_json<T: serde::Serialize>(
     }
 }
 
-#[derive(serde::Serialize)]
-struct MicrotripsJson<'a> {
-    inputs: Vec<InputSummary>,
-    thresholds: Thresholds,
-    microtrips: &'a [drivecycle_cycle::MicroTrip],
-    groups: &'a Groups,
-}
-
 fn print_groups(out: &mut impl Write, g: &Groups) -> anyhow::Result<()> {
     writeln!(
         out,
@@ -480,26 +461,17 @@ fn print_groups(out: &mut impl Write, g: &Groups) -> anyhow::Result<()> {
 
 fn run_microtrips(a: MicrotripsArgs) -> anyhow::Result<()> {
     let o = a.thresholds.options()?;
-    let inputs = report_inputs(&a.traces);
-    let traces = load_all(&a.traces)?;
-    let mut trips = split_population(&traces, &o.thresholds)?;
-    let groups = Groups::assign(&mut trips, &a.groups.grouping())?;
-    let json = MicrotripsJson {
-        inputs,
-        thresholds: o.thresholds,
-        microtrips: &trips,
-        groups: &groups,
-    };
+    let r = commands::microtrips(&a.traces, o.thresholds, &a.groups.grouping(), &mut Notes)?;
     if let Some(p) = &a.output {
-        write_table_or_json(&a.traces, p, &trips, &json)?;
+        write_table_or_json(&a.traces, p, &r.microtrips, &r)?;
     }
     if a.json {
-        return crate::output::print_json(&json);
+        return crate::output::print_json(&r);
     }
     let mut out = std::io::stdout().lock();
     // Within 80 columns by design: each trace's name on a line of its own above its rows.
     let mut last: Option<&str> = None;
-    for m in &trips {
+    for m in &r.microtrips {
         if last != Some(m.trace_name.as_str()) {
             writeln!(out, "{}", short(&m.trace_name, 78))?;
             writeln!(
@@ -531,13 +503,13 @@ fn run_microtrips(a: MicrotripsArgs) -> anyhow::Result<()> {
         )?;
     }
     writeln!(out)?;
-    print_groups(&mut out, &groups)?;
+    print_groups(&mut out, &r.groups)?;
     writeln!(
         out,
         "\n{} micro-trips in {} trace(s); stop = below {} km/h for ≥ {} s;\n\
          a micro-trip exceeds {} km/h",
-        trips.len(),
-        traces.len(),
+        r.microtrips.len(),
+        r.traces,
         o.thresholds.idle_speed_kmh,
         o.thresholds.min_stop_s,
         o.thresholds.creep_speed_kmh
@@ -580,25 +552,9 @@ fn run_build(a: BuildArgs) -> anyhow::Result<()> {
             .chain(a.vehicle.as_deref()),
         [a.output.as_path()],
     )?;
-    let external = match &a.vehicle {
-        Some(p) => {
-            let v = drivecycle_sim::Vehicle::from_path(p)?;
-            if !(a.energy_weight.is_finite() && a.energy_weight >= 0.0) {
-                anyhow::bail!(
-                    "--energy-weight is {}; expected a finite value ≥ 0",
-                    a.energy_weight
-                );
-            }
-            Some(drivecycle_pipeline::energy::energy_term(
-                &v,
-                a.energy_weight,
-            ))
-        }
-        None => None,
-    };
+    let external = commands::vehicle_energy(a.vehicle.as_deref(), a.energy_weight)?;
     let stats = a.thresholds.options()?;
-    let inputs = report_inputs(&a.traces);
-    let (population, set_aside) = screen_population(load_all(&a.traces)?, a.keep_non_driving)?;
+    let population = commands::build_population(&a.traces, a.keep_non_driving, &mut Notes)?;
     let offered = load_all(&a.offer)?;
     let opts = BuildOptions {
         stats,
@@ -629,48 +585,36 @@ fn run_build(a: BuildArgs) -> anyhow::Result<()> {
         external,
         rerank: a.rerank,
     };
-    let r = drivecycle_cycle::build(&population, &opts)?;
-    let validation = drivecycle_cycle::validate::validate(
-        &population,
+    let report = commands::build(
+        population,
         &opts,
-        &r,
         &drivecycle_cycle::validate::ValidationOptions {
             holdout_pct: a.holdout_pct,
             seeds: a.seeds,
         },
     )?;
-    print_warnings(&r.warnings);
+    let r = &report.result;
+    for w in &r.warnings {
+        crate::term::note(&format!("warning: {}", w.message));
+    }
     if crate::output::wants_mcap(&a.output) {
         crate::output::write_cycle_mcap(&a.output, &r.cycle)?;
     } else {
         crate::output::write_file(&a.output, |w| Ok(r.cycle.write_csv(w)?))?;
     }
     if a.json {
-        #[derive(serde::Serialize)]
-        struct BuildJson<'a> {
-            #[serde(flatten)]
-            result: &'a BuildResult,
-            validation: &'a drivecycle_cycle::validate::Validation,
-            inputs: Vec<InputSummary>,
-            set_aside: Vec<drivecycle_cycle::screen::Screen>,
-        }
-        return crate::output::print_json(&BuildJson {
-            result: &r,
-            validation: &validation,
-            inputs,
-            set_aside,
-        });
+        return crate::output::print_json(&report);
     }
     // With the cycle on stdout, the text goes to stderr so as not to mix with it.
     if crate::output::is_stdout(&a.output) {
         if crate::term::level() == crate::term::Level::Quiet {
             return Ok(());
         }
-        print_build(&mut std::io::stderr().lock(), &r, &population, &a.output)?;
-        print_validation(&mut std::io::stderr().lock(), &r, &validation)
+        print_build(&mut std::io::stderr().lock(), &report, &a.output)?;
+        print_validation(&mut std::io::stderr().lock(), r, &report.validation)
     } else {
-        print_build(&mut std::io::stdout().lock(), &r, &population, &a.output)?;
-        print_validation(&mut std::io::stdout().lock(), &r, &validation)
+        print_build(&mut std::io::stdout().lock(), &report, &a.output)?;
+        print_validation(&mut std::io::stdout().lock(), r, &report.validation)
     }
 }
 
@@ -761,15 +705,15 @@ fn trip_label(r: &BuildResult, k: usize) -> String {
 
 fn print_build(
     out: &mut impl Write,
-    r: &BuildResult,
-    population: &[Cycle],
+    report: &commands::BuildReport,
     output: &std::path::Path,
 ) -> anyhow::Result<()> {
+    let r = &report.result;
     let usable = r.microtrips.iter().filter(|m| m.usable()).count();
     writeln!(
         out,
         "population: {} trace(s), {} ({:.0} s), {:.3} km; {} micro-trips ({} usable) in {} groups",
-        population.len(),
+        report.population.len(),
         min_sec(r.population.duration_s),
         r.population.duration_s,
         r.population.distance_m / 1000.0,
@@ -856,43 +800,16 @@ fn print_build(
     Ok(())
 }
 
-#[derive(serde::Serialize)]
-struct CompareJson {
-    inputs: Vec<InputSummary>,
-    population: Option<CycleStats>,
-    cycles: Vec<CycleStats>,
-    assessments: Vec<drivecycle_cycle::Assessment>,
-}
-
 fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
     let o = a.thresholds.options()?;
     let weights = a.weights.weights()?;
-    let mut inputs = report_inputs(&a.cycles);
-    inputs.extend(report_inputs(&a.population));
-    let cycles = load_all(&a.cycles)?;
-    if a.population.is_empty() {
-        let stats = drivecycle_cycle::stats_each(&cycles, &o)?;
-        if a.json {
-            return crate::output::print_json(&CompareJson {
-                inputs,
-                population: None,
-                cycles: stats,
-                assessments: Vec::new(),
-            });
-        }
-        return print_stats_table(&mut std::io::stdout().lock(), &stats);
-    }
-    let population = load_all(&a.population)?;
-    let (pop, results) = compare(&cycles, &population, &o, &weights)?;
+    let r = commands::compare(&a.cycles, &a.population, &o, &weights, &mut Notes)?;
     if a.json {
-        let (cycles, assessments) = results.into_iter().unzip();
-        return crate::output::print_json(&CompareJson {
-            inputs,
-            population: Some(pop),
-            cycles,
-            assessments,
-        });
+        return crate::output::print_json(&r);
     }
+    let Some(pop) = &r.population else {
+        return print_stats_table(&mut std::io::stdout().lock(), &r.cycles);
+    };
     let mut out = std::io::stdout().lock();
     let w = 20;
     write!(
@@ -900,7 +817,7 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
         "{:<24} {:>12} {:>6}",
         "parameter", "population", "weight"
     )?;
-    for (s, _) in &results {
+    for s in &r.cycles {
         let name = short(&s.name, w);
         write!(out, " {name:>w$}")?;
     }
@@ -913,7 +830,7 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
             format!("{pv:.3}")
         };
         write!(out, "{label:<24} {pv:>12} {:>6}", weights.get(p))?;
-        for (_, asm) in &results {
+        for asm in &r.assessments {
             let row = &asm.rows[i];
             let (_, cv) = p.display(row.candidate);
             let cell = if p.is_distribution() {
@@ -926,14 +843,14 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
         writeln!(out)?;
     }
     write!(out, "{:<24} {:>12} {:>6}", "score_%", "", "")?;
-    for (_, asm) in &results {
+    for asm in &r.assessments {
         write!(out, " {:>w$.2}", asm.score)?;
     }
     writeln!(out)?;
     writeln!(
         out,
         "\npopulation: {} trace(s), {:.0} s, {:.3} km; score = Σ weight × |deviation|",
-        population.len(),
+        r.population_traces,
         pop.duration_s,
         pop.distance_m / 1000.0
     )?;

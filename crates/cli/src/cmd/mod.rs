@@ -2,7 +2,6 @@
 
 pub mod cycle;
 pub mod cycles;
-pub mod gates;
 pub mod ingest;
 pub mod privacy;
 pub mod report;
