@@ -84,6 +84,34 @@ pub struct SizingRequest {
     pub wh_per_km: Option<f64>,
 }
 
+impl SizingRequest {
+    /// A request for `range_km` built from `vehicle`'s cells, at `controller_voltage_v` (default:
+    /// the vehicle's pack voltage) and `peak_power_kw` (default: the motor's peak power). Errors
+    /// when the vehicle file gives a whole pack: sizing arranges cells.
+    pub fn for_vehicle(
+        vehicle: &Vehicle,
+        range_km: f64,
+        controller_voltage_v: Option<f64>,
+        peak_power_kw: Option<f64>,
+        basis: SizingBasis,
+        wh_per_km: Option<f64>,
+    ) -> Result<Self, SimError> {
+        let cell = CellSpec::from_vehicle(vehicle).ok_or_else(|| SimError::Request {
+            message: "the vehicle file gives [battery.pack]; sizing needs a cell spec in \
+                      [battery.cells]"
+                .into(),
+        })?;
+        Ok(SizingRequest {
+            range_km,
+            controller_voltage_v: controller_voltage_v.unwrap_or_else(|| vehicle.pack().voltage_v),
+            peak_power_kw: peak_power_kw.unwrap_or(vehicle.motor.peak_power_kw),
+            cell,
+            basis,
+            wh_per_km,
+        })
+    }
+}
+
 /// Energy per km on one cycle.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CycleEnergy {
@@ -310,5 +338,38 @@ mod tests {
             "{r:?}"
         );
         assert_eq!(r.design_cycle.as_deref(), Some("hwfet"));
+    }
+
+    #[test]
+    fn a_request_for_the_vehicle_fills_what_is_not_given() {
+        let v = Vehicle::default_study();
+        let r =
+            SizingRequest::for_vehicle(&v, 120.0, None, None, SizingBasis::Forward, None).unwrap();
+        assert_eq!(r.controller_voltage_v, v.pack().voltage_v);
+        assert_eq!(r.peak_power_kw, v.motor.peak_power_kw);
+        assert_eq!(Some(r.cell), CellSpec::from_vehicle(&v));
+        let r = SizingRequest::for_vehicle(
+            &v,
+            120.0,
+            Some(72.0),
+            Some(30.0),
+            SizingBasis::QuasiStatic,
+            Some(150.0),
+        )
+        .unwrap();
+        assert_eq!((r.controller_voltage_v, r.peak_power_kw), (72.0, 30.0));
+        assert_eq!(r.wh_per_km, Some(150.0));
+    }
+
+    #[test]
+    fn a_whole_pack_cannot_be_sized() {
+        let mut v = Vehicle::default_study();
+        v.battery.cells = None;
+        let e = SizingRequest::for_vehicle(&v, 120.0, None, None, SizingBasis::QuasiStatic, None)
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "the vehicle file gives [battery.pack]; sizing needs a cell spec in [battery.cells]"
+        );
     }
 }

@@ -8,8 +8,8 @@ use anyhow::Context;
 use clap::{Args, Subcommand, ValueEnum};
 use drivecycle_cycle::Cycle;
 use drivecycle_sim::{
-    gear_report, simulate, size_battery, sweep_counted, CellSpec, ControllerKind, Param,
-    SimOptions, SizingBasis, SizingRequest, Summary, Vehicle, DEFAULT_VEHICLE_TOML,
+    gear_report, simulate, size_battery, sweep_counted, ControllerKind, Param, SimOptions,
+    SizingBasis, SizingRequest, Summary, Vehicle, DEFAULT_VEHICLE_TOML,
 };
 
 use crate::output::{print_json, write_file, write_json};
@@ -646,22 +646,18 @@ fn run_size(a: SizeArgs) -> anyhow::Result<()> {
         .iter()
         .map(|c| load_cycle(c))
         .collect::<anyhow::Result<_>>()?;
-    let cell = CellSpec::from_vehicle(&v).ok_or_else(|| {
-        anyhow::anyhow!(
-            "the vehicle file gives [battery.pack]; sizing needs a cell spec in [battery.cells]"
-        )
-    })?;
-    let req = SizingRequest {
-        range_km: a.range_km,
-        controller_voltage_v: a.voltage_v.unwrap_or_else(|| v.pack().voltage_v),
-        peak_power_kw: a.peak_power_kw.unwrap_or(v.motor.peak_power_kw),
-        cell,
-        basis: match a.basis {
+    let req = SizingRequest::for_vehicle(
+        &v,
+        a.range_km,
+        a.voltage_v,
+        a.peak_power_kw,
+        match a.basis {
             Basis::QuasiStatic => SizingBasis::QuasiStatic,
             Basis::Forward => SizingBasis::Forward,
         },
-        wh_per_km: a.wh_per_km,
-    };
+        a.wh_per_km,
+    )?;
+    let cell = req.cell;
     let r = size_battery(&v, &cycles, &req)?;
     if a.json {
         return print_json(&r);
