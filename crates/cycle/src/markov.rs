@@ -674,6 +674,42 @@ mod tests {
         }
     }
 
+    /// A star of `leaves`: state 0 to each leaf and each leaf back to 0 (counts 1); with
+    /// `lazy`, 0 also stays, as often as it leaves (count `leaves`), which makes it aperiodic.
+    /// By balance, πₖ = π₀ · P(0 → k): lazy, π₀ = 2/3 and πₖ = 1/(3·leaves); not, π₀ = 1/2 and
+    /// πₖ = 1/(2·leaves).
+    fn star(leaves: usize, lazy: bool) -> Vec<Vec<(u32, f64)>> {
+        let mut zero: Vec<(u32, f64)> = (1..=leaves as u32).map(|k| (k, 1.0)).collect();
+        if lazy {
+            zero.insert(0, (0, leaves as f64));
+        }
+        std::iter::once(zero)
+            .chain((0..leaves).map(|_| vec![(0, 1.0)]))
+            .collect()
+    }
+
+    #[test]
+    fn the_stationary_distribution_by_lu_and_by_iteration() {
+        // Dense (LU), a small lazy star.
+        let pi = stationary(&star(9, true), &[1.0; 10]);
+        assert!((pi[0] - 2.0 / 3.0).abs() < 1e-12 && (pi[5] - 1.0 / 27.0).abs() < 1e-12);
+        // Past DENSE_STATES states: power iteration, from shares far from the answer.
+        let leaves = DENSE_STATES + 100;
+        let mut seen = vec![1.0; leaves + 1];
+        seen[0] = 1000.0;
+        let pi = stationary(&star(leaves, true), &seen);
+        assert!((pi[0] - 2.0 / 3.0).abs() < 1e-9, "{}", pi[0]);
+        assert!(
+            (pi[7] - 1.0 / (3.0 * leaves as f64)).abs() < 1e-12,
+            "{}",
+            pi[7]
+        );
+        // At DENSE_STATES states exactly still LU: the periodic star, which iteration would
+        // swing on for ever, solved exactly.
+        let pi = stationary(&star(DENSE_STATES - 1, false), &seen[..DENSE_STATES]);
+        assert!((pi[0] - 0.5).abs() < 1e-12, "{}", pi[0]);
+    }
+
     #[test]
     fn options_without_an_order_are_first_order() {
         let o: MarkovOptions =
