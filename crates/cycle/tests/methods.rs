@@ -362,3 +362,37 @@ fn microtrips_is_read_as_random() {
     let m: Method = serde_json::from_str("\"local\"").unwrap();
     assert_eq!(m, Method::Local);
 }
+
+/// A Markov walk's score in the search (its sums over the walk's slices, and with SAFD matching
+/// the SAFD term from the matching's own sum) is the score of the walk as a cycle, assessed by
+/// `stats` + `assess` like any cycle.
+#[test]
+fn a_markov_walk_scores_in_the_search_as_the_cycle_it_is() {
+    let pop = [
+        Cycle::load("kathmandu").unwrap(),
+        Cycle::load("udds").unwrap(),
+    ];
+    for max_safd_pct in [None, Some(400.0)] {
+        let o = BuildOptions {
+            method: Method::Markov,
+            duration_s: Some(1000.0),
+            candidates: 300,
+            seed: 3,
+            markov: MarkovOptions {
+                max_safd_pct,
+                ..MarkovOptions::default()
+            },
+            ..BuildOptions::default()
+        };
+        let r = build(&pop, &o).unwrap();
+        assert!(r.ranked.len() > 1, "{max_safd_pct:?}");
+        for c in &r.ranked {
+            assert!(
+                (c.search_score - c.score).abs() < 1e-9,
+                "{max_safd_pct:?}: {} against {}",
+                c.search_score,
+                c.score
+            );
+        }
+    }
+}
