@@ -708,6 +708,18 @@ mod tests {
         // swing on for ever, solved exactly.
         let pi = stationary(&star(DENSE_STATES - 1, false), &seen[..DENSE_STATES]);
         assert!((pi[0] - 0.5).abs() < 1e-12, "{}", pi[0]);
+        // Two rings that never meet (0 ↔ 1, 2 ↔ 3): no unique solution, so the observed
+        // shares stand in, 1 : 2 : 3 : 4 of 10.
+        let apart = vec![
+            vec![(1, 1.0)],
+            vec![(0, 1.0)],
+            vec![(3, 1.0)],
+            vec![(2, 1.0)],
+        ];
+        let pi = stationary(&apart, &[1.0, 2.0, 3.0, 4.0]);
+        for (k, want) in [0.1, 0.2, 0.3, 0.4].into_iter().enumerate() {
+            assert!((pi[k] - want).abs() < 1e-15, "{pi:?}");
+        }
     }
 
     #[test]
