@@ -706,11 +706,9 @@ pub struct Driver {
 /// pedal times `slope_up_n` (pedal ≥ 0) or `slope_down_n` (pedal < 0), against `road_n`.
 #[derive(Debug, Clone, Copy)]
 pub struct Plant {
-    /// Inertial mass, kg.
-    pub inertial_mass_kg: f64,
     /// Step, s.
     pub dt_s: f64,
-    /// dt / inertial mass, s/kg (the caller has it; a division fewer a step).
+    /// dt / inertial mass, s/kg.
     pub h_s_per_kg: f64,
     /// Road load, N.
     pub road_n: f64,
@@ -826,7 +824,6 @@ mod tests {
         let mut d = Driver::new(&Vehicle::default_study());
         d.kp = 1e6;
         let p = Plant {
-            inertial_mass_kg: 1000.0,
             dt_s: 1.0,
             h_s_per_kg: 1.0 / 1000.0,
             road_n: 0.0,

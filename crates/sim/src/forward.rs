@@ -679,7 +679,6 @@ impl Powertrain {
     #[inline(always)]
     fn driver_step(&self, goal: f64, dt: f64, t_env0: f64, d: &Dynamics) -> (f64, bool) {
         let plant = Plant {
-            inertial_mass_kg: self.inertial_mass_kg,
             dt_s: dt,
             h_s_per_kg: d.h,
             road_n: d.road_n,
