@@ -751,38 +751,35 @@ struct Outcome<S> {
 
 impl<S> Outcome<S> {
     fn whole(o: FileOutcome) -> Self {
-        Outcome {
-            path: o.path,
-            tracks: o.tracks.map(|ts| {
-                ts.into_iter()
-                    .map(|t| {
-                        t.map(|c| Track {
-                            part: c.part,
-                            report: c.report,
-                            body: Body::Whole(c.trace),
-                            privacy: None,
-                        })
-                    })
-                    .collect()
-            }),
-        }
+        Self::of(o.path, o.tracks, |c| {
+            (c.part, c.report, Body::Whole(c.trace))
+        })
     }
 
     fn streamed(o: StreamOutcome<S>) -> Self {
+        Self::of(o.path, o.tracks, |s| {
+            (s.part, s.report, Body::Spooled(s.sink))
+        })
+    }
+
+    /// Each track of a reader's outcome as a `Track`, from its part, report and body.
+    fn of<T>(
+        path: PathBuf,
+        tracks: Result<Vec<Result<T, IngestError>>, IngestError>,
+        parts: impl Fn(T) -> (String, CleanReport, Body<S>),
+    ) -> Self {
+        let track = |t: T| {
+            let (part, report, body) = parts(t);
+            Track {
+                part,
+                report,
+                body,
+                privacy: None,
+            }
+        };
         Outcome {
-            path: o.path,
-            tracks: o.tracks.map(|ts| {
-                ts.into_iter()
-                    .map(|t| {
-                        t.map(|s| Track {
-                            part: s.part,
-                            report: s.report,
-                            body: Body::Spooled(s.sink),
-                            privacy: None,
-                        })
-                    })
-                    .collect()
-            }),
+            path,
+            tracks: tracks.map(|ts| ts.into_iter().map(|t| t.map(&track)).collect()),
         }
     }
 }
