@@ -618,11 +618,7 @@ impl Powertrain {
         let p_elec = p_mech + loss;
         let p_wheel = (self.dl.wheel_force_n(a.torque_nm) - d.drag_n) * v_avg;
         let p_demand = p_elec + self.aux_w;
-        let p_term = within(p_demand, -p_chg_max, p_dis_max);
-        let b = self.battery.step(p_term, dt);
-        if EXT {
-            self.battery.heat(b.loss_w, dt);
-        }
+        let (p_term, b) = self.deliver::<EXT>(p_demand, p_dis_max, p_chg_max, dt);
         StepOut {
             a,
             saturated,
@@ -655,11 +651,7 @@ impl Powertrain {
         let (p_dis_max, p_chg_max) = self.battery.power_limits_w(dt);
         let loss = idle_loss_w + (self.motor.standstill_loss_w() - self.motor.constant_w);
         let p_demand = loss + self.aux_w;
-        let p_term = within(p_demand, -p_chg_max, p_dis_max);
-        let b = self.battery.step(p_term, dt);
-        if EXT {
-            self.battery.heat(b.loss_w, dt);
-        }
+        let (p_term, b) = self.deliver::<EXT>(p_demand, p_dis_max, p_chg_max, dt);
         StepOut {
             a,
             saturated: false,
@@ -673,6 +665,24 @@ impl Powertrain {
             p_term,
             b,
         }
+    }
+
+    /// Battery: what it can deliver of `p_demand` within its limits out and in, W, for the
+    /// step, and the step itself (heating the pack when that model is on).
+    #[inline(always)]
+    fn deliver<const EXT: bool>(
+        &mut self,
+        p_demand: f64,
+        p_dis_max: f64,
+        p_chg_max: f64,
+        dt: f64,
+    ) -> (f64, BatteryStep) {
+        let p_term = within(p_demand, -p_chg_max, p_dis_max);
+        let b = self.battery.step(p_term, dt);
+        if EXT {
+            self.battery.heat(b.loss_w, dt);
+        }
+        (p_term, b)
     }
 
     /// Driver: the pedal for the step, and whether it saturated.
