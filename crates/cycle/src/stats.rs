@@ -1495,4 +1495,122 @@ mod tests {
         assert_eq!(Param::Safd.display(4.0), ("safd_diff_pct".into(), 4.0));
         assert_eq!(Param::IdlePct.display(12.0), ("idle_pct".into(), 12.0));
     }
+
+    /// The message an options check gives, or "ok".
+    fn verdict(r: Result<(), CycleError>) -> String {
+        match r {
+            Ok(()) => "ok".into(),
+            Err(CycleError::Options { message }) => message,
+            Err(e) => panic!("not an options error: {e}"),
+        }
+    }
+
+    #[test]
+    fn thresholds_take_zero_limits_and_refuse_negative_or_unordered_ones() {
+        let d = Thresholds::default();
+        let with = |f: fn(&mut Thresholds)| {
+            let mut t = d;
+            f(&mut t);
+            verdict(t.validate())
+        };
+        assert_eq!(verdict(d.validate()), "ok");
+        // Zero acceleration threshold and zero stop time are limits like any other.
+        assert_eq!(with(|t| t.accel_threshold_mps2 = 0.0), "ok");
+        assert_eq!(with(|t| t.min_stop_s = 0.0), "ok");
+        // A creep speed equal to the idle speed: no creeping band, allowed.
+        assert_eq!(with(|t| t.creep_speed_kmh = 1.0), "ok");
+        assert_eq!(
+            with(|t| t.creep_speed_kmh = 0.5),
+            "the creep speed (0.5 km/h) must not be below the idle speed (1 km/h)"
+        );
+        assert_eq!(
+            with(|t| t.idle_speed_kmh = 0.0),
+            "the idle speed must be > 0 km/h"
+        );
+        assert_eq!(
+            with(|t| t.min_stop_s = -1.0),
+            "the minimum stop time is -1; expected a finite value ≥ 0"
+        );
+        assert_eq!(
+            with(|t| t.accel_threshold_mps2 = f64::NAN),
+            "the acceleration threshold is NaN; expected a finite value ≥ 0"
+        );
+        assert_eq!(
+            with(|t| t.creep_speed_kmh = f64::INFINITY),
+            "the creep speed is inf; expected a finite value ≥ 0"
+        );
+        assert_eq!(
+            with(|t| t.idle_speed_kmh = -0.5),
+            "the idle speed is -0.5; expected a finite value ≥ 0"
+        );
+    }
+
+    #[test]
+    fn the_limits_in_m_s_are_the_km_h_ones_over_3_6() {
+        let t = Thresholds::default();
+        // 1 km/h = 1/3.6 m/s; 5 km/h = 1.3888… m/s (not 5 mod 3.6 = 1.4).
+        assert_eq!(t.idle_mps(), 1.0 / 3.6);
+        assert_eq!(t.creep_mps(), 5.0 / 3.6);
+    }
+
+    #[test]
+    fn safd_bins_need_positive_steps_and_ranges_and_at_most_a_million() {
+        let d = SafdBins::default();
+        let with = |f: fn(&mut SafdBins)| {
+            let mut b = d;
+            f(&mut b);
+            verdict(b.validate()).starts_with("SAFD bins need positive finite")
+        };
+        assert_eq!(verdict(d.validate()), "ok");
+        // Acceleration bins reaching 0 only: one bin, allowed.
+        assert_eq!(
+            verdict(
+                SafdBins {
+                    accel_max_mps2: 0.0,
+                    ..d
+                }
+                .validate()
+            ),
+            "ok"
+        );
+        for (bad, what) in [
+            (with(|b| b.speed_step_kmh = 0.0), "speed step 0"),
+            (with(|b| b.speed_step_kmh = f64::NAN), "speed step NaN"),
+            (with(|b| b.speed_max_kmh = -5.0), "speed range −5"),
+            (with(|b| b.speed_max_kmh = f64::INFINITY), "speed range ∞"),
+            (with(|b| b.accel_step_mps2 = 0.0), "acceleration step 0"),
+            (
+                with(|b| b.accel_max_mps2 = -0.25),
+                "acceleration range −0.25",
+            ),
+            (
+                with(|b| b.accel_max_mps2 = f64::NAN),
+                "acceleration range NaN",
+            ),
+        ] {
+            assert!(bad, "{what} was taken");
+        }
+        // 1000 speed bins × 1001 acceleration bins (K = 500): 1 001 000 > 10⁶.
+        let many = SafdBins {
+            speed_step_kmh: 0.1,
+            speed_max_kmh: 100.0,
+            accel_step_mps2: 0.01,
+            accel_max_mps2: 5.0,
+        };
+        assert_eq!(
+            verdict(many.validate()),
+            "SAFD bins 1000 × 1001 are more than a million; use wider steps"
+        );
+        // 1000 × 999 (K = 499): 999 000, allowed.
+        assert_eq!(
+            verdict(
+                SafdBins {
+                    accel_max_mps2: 4.99,
+                    ..many
+                }
+                .validate()
+            ),
+            "ok"
+        );
+    }
 }
