@@ -835,4 +835,81 @@ mod tests {
         // v_next = 0 + 1/1000 · u·10⁴ ≈ 5 m/s.
         assert!(!sat && (u * 10.0 - 5.0).abs() < 1e-3, "{u}");
     }
+
+    #[test]
+    fn road_load_on_a_grade_splits_the_weight_by_its_angle() {
+        let b = Body::new(&Vehicle::default_study());
+        // A 10 % grade: θ = atan 0.1, cos θ = 1/√1.01 = 0.995 037 190, sin θ = 0.099 503 719.
+        let r = b.road_load(10.0, 0.1, true);
+        assert!((r.rolling_n - b.rolling_n * 0.995_037_190).abs() < 1e-6 * b.rolling_n);
+        assert!((r.grade_n - b.weight_n * 0.099_503_719).abs() < 1e-6 * b.weight_n);
+        assert!((r.aero_n - b.aero_n_per_mps2 * 100.0).abs() < 1e-9 * r.aero_n);
+        // Level: all the weight on the road, none along it; standing still, no rolling.
+        let flat = b.road_load(10.0, 0.0, true);
+        assert_eq!((flat.rolling_n, flat.grade_n), (b.rolling_n, 0.0));
+        assert_eq!(b.road_load(0.0, 0.1, false).rolling_n, 0.0);
+    }
+
+    #[test]
+    fn above_its_top_speed_the_motor_reads_the_power_at_the_top() {
+        let m = Motor::new(&Vehicle::default_study());
+        // 40 kW at 6000 rpm = 628.3185 rad/s: 63.662 N·m, below the 200 N·m peak.
+        let top = 6000.0 * RADPS_PER_RPM;
+        for w in [top, 1.5 * top] {
+            assert!((m.max_torque_below_top_nm(w) - 63.662).abs() < 1e-3);
+        }
+        assert_eq!(m.max_torque_nm(top), 0.0);
+        assert_eq!(m.max_torque_below_top_nm(100.0), 200.0);
+    }
+
+    /// The study's motor with the 2 × 2 map of `motor_map`'s tests (80 % at 0 N·m, 90 % at
+    /// 100 N·m, any speed; regeneration reads |T|) in place of the polynomial.
+    fn mapped_motor() -> Motor {
+        let map = "speed_rpm,torque_nm,efficiency_pct\n\
+                   0,0,80\n1000,0,80\n0,100,90\n1000,100,90\n";
+        let mut m = Motor::new(&Vehicle::default_study());
+        m.losses = LossModel::Map(Arc::new(EfficiencyMap::from_csv_str(map, "m.csv").unwrap()));
+        m
+    }
+
+    #[test]
+    fn electrical_input_is_shaft_power_plus_loss() {
+        let m = Motor::new(&Vehicle::default_study());
+        // 100 N·m at 300 rad/s: 30 000 W on the shaft + 3738 W of loss (losses_follow_appendix_a).
+        assert!((m.electrical_w_in::<false>(100.0, 300.0) - 33_738.0).abs() < 1e-9);
+        assert!((m.electrical_w(100.0, 300.0) - 33_738.0).abs() < 1e-9);
+        // The map at 50 N·m (85 %), 500 rpm = 52.3599 rad/s: P = 2617.99 W, loss
+        // P·(1/0.85 − 1) = 462.00 W, input 3079.99 W, plus C = 600 W.
+        let w = 500.0 * RADPS_PER_RPM;
+        let mm = mapped_motor();
+        assert!((mm.electrical_w_in::<true>(50.0, w) - (2617.994 / 0.85 + 600.0)).abs() < 1e-2);
+    }
+
+    #[test]
+    fn regeneration_saves_the_shaft_power_less_the_loss_the_torque_adds() {
+        let m = Motor::new(&Vehicle::default_study());
+        // −100 N·m at 300 rad/s: 30 000 W absorbed less k_c·T² = 0.3·10⁴ = 3000 W.
+        assert!((m.regen_saving_w(-100.0, 300.0) - 27_000.0).abs() < 1e-9);
+        assert!((m.regen_saving_w_in::<false>(-100.0, 300.0) - 27_000.0).abs() < 1e-9);
+        // The map: −50 N·m at 52.3599 rad/s absorbs 2617.99 W, of which the loss |P|·(1 − 0.85)
+        // = 392.70 W; at zero torque the map loses nothing: 2225.30 W saved (the polynomial's
+        // k_c·T² would give 2617.99 − 750 = 1867.99 W).
+        let w = 500.0 * RADPS_PER_RPM;
+        let mm = mapped_motor();
+        assert!((mm.regen_saving_w(-50.0, w) - 0.85 * 2617.994).abs() < 1e-2);
+        assert!((mm.regen_saving_w_in::<true>(-50.0, w) - 2225.295).abs() < 1e-2);
+    }
+
+    #[test]
+    fn without_copper_loss_the_torque_for_a_power_is_linear() {
+        let mut m = Motor::new(&Vehicle::default_study());
+        m.k_c = 0.0;
+        // At 300 rad/s the loss without torque is 0.01·300 + 5e-6·300³ + 600 = 738 W, so
+        // 10 738 W of input is 10 000 W on the shaft: 33.33 N·m.
+        let t = m.torque_for_electrical_w(10_738.0, 300.0).unwrap();
+        assert!((t - 10_000.0 / 300.0).abs() < 1e-9, "{t}");
+        // Standing still: only a power at or above the 600 W loss is met, at zero torque.
+        assert_eq!(m.torque_for_electrical_w(1000.0, 0.0), Some(0.0));
+        assert_eq!(m.torque_for_electrical_w(100.0, 0.0), None);
+    }
 }
