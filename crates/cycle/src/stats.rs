@@ -283,12 +283,9 @@ pub const VSP_BINS: usize = 60;
 /// The VSP bin of a VSP value: the 1 kW/t bin it falls in, the ends catching what lies beyond.
 #[inline]
 fn vsp_bin(vsp: f64) -> usize {
-    let k = ((vsp - VSP_LO_KW_PER_T) / VSP_BIN_KW_PER_T).floor();
-    if k.is_nan() || k < 0.0 {
-        0
-    } else {
-        (k as usize).min(VSP_BINS - 1)
-    }
+    // A float-to-integer `as` saturates: below the first bin (and NaN) it gives 0.
+    let k = ((vsp - VSP_LO_KW_PER_T) / VSP_BIN_KW_PER_T).floor() as usize;
+    k.min(VSP_BINS - 1)
 }
 
 /// Adds to `seconds` (of [`VSP_BINS`] bins) each interval's duration at the bin of its VSP, from
@@ -1612,5 +1609,53 @@ mod tests {
             ),
             "ok"
         );
+    }
+
+    #[test]
+    fn a_vsp_interval_takes_its_acceleration_over_its_own_step() {
+        // 0 → 1 m/s in 0.5 s: a = 2 m/s² at the mean 0.5 m/s, VSP = 0.5·(1.1·2 + 0.132)
+        // + 0.000302·0.125 = 1.166 kW/t: the bin [1, 2), index 21, for 0.5 s.
+        let mut seconds = [0.0; VSP_BINS];
+        vsp_seconds(&[0.0, 0.5], &[0.0, 1.0], &mut seconds);
+        assert_eq!(seconds[21], 0.5);
+        assert_eq!(seconds.iter().sum::<f64>(), 0.5);
+        // A repeated time adds nothing.
+        vsp_seconds(&[1.0, 1.0], &[0.0, 30.0], &mut seconds);
+        assert_eq!(seconds.iter().sum::<f64>(), 0.5);
+    }
+
+    #[test]
+    fn a_safd_names_its_bins_and_shares_time_of_a_zero_duration_as_zero() {
+        let bins = SafdBins::default();
+        let g = bins.grid();
+        // Each bin 1 s of a 2 s duration: 50 % (from_seconds only scales).
+        let s = Safd::from_seconds(bins, &vec![1.0; g.len()], 2.0);
+        // 140 km/h in 5 km/h rows from 0; ±3 m/s² in 0.25 m/s² columns centred on multiples.
+        assert_eq!((s.speed_bins, s.accel_bins), (28, 25));
+        assert_eq!(s.speed_lo_kmh[1], 5.0);
+        assert_eq!(s.speed_lo_kmh[27], 135.0);
+        assert_eq!(s.accel_centre_mps2[0], -3.0);
+        assert_eq!(s.accel_centre_mps2[1], -2.75);
+        assert_eq!(s.accel_centre_mps2[12], 0.0);
+        assert_eq!(s.accel_centre_mps2[24], 3.0);
+        assert!(s.time_pct.iter().all(|&p| p == 50.0));
+        let none = Safd::from_seconds(bins, &vec![0.0; g.len()], 0.0);
+        assert!(none.time_pct.iter().all(|&p| p == 0.0));
+    }
+
+    #[test]
+    fn safds_on_other_bins_have_no_difference_even_with_as_many_bins() {
+        let a = SafdBins::default();
+        // 139 km/h in 5 km/h steps is 28 rows too, but rows of other speeds.
+        let b = SafdBins {
+            speed_max_kmh: 139.0,
+            ..a
+        };
+        let n = a.grid().len();
+        assert_eq!(n, b.grid().len());
+        let sa = Safd::from_seconds(a, &vec![1.0; n], n as f64);
+        let sb = Safd::from_seconds(b, &vec![1.0; n], n as f64);
+        assert_eq!(sa.difference_pct(&sb), None);
+        assert_eq!(sa.difference_pct(&sa), Some(0.0));
     }
 }
