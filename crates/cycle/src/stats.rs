@@ -1658,4 +1658,64 @@ mod tests {
         assert_eq!(sa.difference_pct(&sb), None);
         assert_eq!(sa.difference_pct(&sa), Some(0.0));
     }
+
+    #[test]
+    fn sums_add_field_by_field_and_keep_the_extremes() {
+        // Every field of `a` a distinct power of two, of `b` three times it: every sum exact
+        // and each field's sum its own (4·2ⁱ); the extremes take the larger (smaller) one.
+        let fill = |scale: f64| {
+            let mut m = serde_json::to_value(Sums::default()).unwrap();
+            for (i, (_, v)) in m.as_object_mut().unwrap().iter_mut().enumerate() {
+                *v = (scale * f64::powi(2.0, i as i32)).into();
+            }
+            serde_json::from_value::<Sums>(m).unwrap()
+        };
+        let (a, b) = (fill(1.0), fill(3.0));
+        let mut sum = a;
+        sum.add(&b);
+        let [a, b, sum] = [a, b, sum].map(|s| serde_json::to_value(s).unwrap());
+        let fields = sum.as_object().unwrap();
+        assert_eq!(fields.len(), 19);
+        for (name, got) in fields {
+            let (x, y) = (a[name].as_f64().unwrap(), b[name].as_f64().unwrap());
+            let want = match name.as_str() {
+                "max_speed_mps" | "max_accel_mps2" => x.max(y),
+                "min_accel_mps2" => x.min(y),
+                _ => x + y,
+            };
+            assert_eq!(got.as_f64().unwrap(), want, "{name}");
+        }
+    }
+
+    #[test]
+    fn options_check_both_their_parts() {
+        let mut o = StatsOptions::default();
+        assert!(o.validate().is_ok());
+        o.thresholds.idle_speed_kmh = 0.0;
+        assert!(o.validate().is_err());
+        let mut o = StatsOptions::default();
+        o.safd.speed_step_kmh = 0.0;
+        assert!(o.validate().is_err());
+    }
+
+    #[test]
+    fn vsp_difference_is_the_safd_formula_on_the_same_bins_only() {
+        // c = (50, 50) against p = (100, 0): Σ(c − p)² / Σp² = (2500 + 2500) / 10⁴ = 50 %.
+        let c = VspDistribution::from_seconds(&[1.0, 1.0], 2.0);
+        let p = VspDistribution::from_seconds(&[2.0, 0.0], 2.0);
+        assert_eq!(c.lo_kw_per_t, [-20.0, -19.0]);
+        assert_eq!(c.difference_pct(&p), Some(50.0));
+        assert_eq!(c.difference_pct(&c), Some(0.0));
+        // Other edges, as many bins: no difference; other counts: none either.
+        let shifted = VspDistribution {
+            lo_kw_per_t: vec![-10.0, -9.0],
+            ..p.clone()
+        };
+        assert_eq!(c.difference_pct(&shifted), None);
+        let three = VspDistribution::from_seconds(&[1.0, 1.0, 0.0], 2.0);
+        assert_eq!(c.difference_pct(&three), None);
+        // A zero duration: no shares rather than NaN.
+        let none = VspDistribution::from_seconds(&[0.0, 0.0], 0.0);
+        assert_eq!(none.time_pct, [0.0, 0.0]);
+    }
 }
