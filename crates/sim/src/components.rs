@@ -912,4 +912,21 @@ mod tests {
         assert_eq!(m.torque_for_electrical_w(1000.0, 0.0), Some(0.0));
         assert_eq!(m.torque_for_electrical_w(100.0, 0.0), None);
     }
+
+    #[test]
+    fn power_limits_are_the_window_s_current_at_the_terminals() {
+        // The study's pack: 96 V, 9 mΩ, 200 Ah = 7200 A·s per percent of state of charge.
+        let mut b = Battery::new(&Vehicle::default_study());
+        // 0.01 % below the top in 1 s: 72 A in, 96·72 + 0.009·72² = 6958.656 W at the
+        // terminals; over 2 s, 36 A: 3456 + 11.664 W.
+        b.soc_pct = 99.99;
+        assert!((b.max_charge_w(1.0) - 6958.656).abs() < 1e-6);
+        assert!((b.max_charge_w(2.0) - 3467.664).abs() < 1e-6);
+        // 0.01 % above the bottom: 72 A out, 6912 − 46.656 W.
+        b.soc_pct = 5.01;
+        assert!((b.max_discharge_w(1.0) - 6865.344).abs() < 1e-6);
+        // Mid-window the current that gives most power, V/2R = 5333.3 A: V²/4R = 256 kW.
+        b.soc_pct = 50.0;
+        assert!((b.max_discharge_w(1.0) - 256_000.0).abs() < 1e-6);
+    }
 }
