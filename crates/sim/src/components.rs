@@ -618,11 +618,6 @@ impl Battery {
         }
     }
 
-    /// Whether any of the voltage and resistance tables and the thermal model is on.
-    pub fn has_models(&self) -> bool {
-        self.ocv.is_some() || self.r_grid.is_some() || self.thermal.is_some()
-    }
-
     /// Delivers terminal power `p_w` (negative charges) for `dt_s` and updates the state of
     /// charge, clamped to the window. The temperature moves with [`Battery::heat`].
     #[inline]
@@ -928,5 +923,26 @@ mod tests {
         // Mid-window the current that gives most power, V/2R = 5333.3 A: V²/4R = 256 kW.
         b.soc_pct = 50.0;
         assert!((b.max_discharge_w(1.0) - 256_000.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn an_efficiency_battery_s_limits_are_its_window_s_chemical_power_through_the_efficiency() {
+        let mut v = Vehicle::default_study();
+        v.fastsim = Some(crate::fastsim::FastsimModel {
+            motor_output_power_fraction: vec![0.0, 1.0],
+            motor_efficiency: vec![0.9, 0.9],
+            motor_efficiency_interpolation: crate::fastsim::Interpolation::Linear,
+            motor_regen_efficiency: 0.9,
+            battery_efficiency: Some(0.9),
+            battery_c_rate_per_h: None,
+            battery_efficiency_by_c_rate: None,
+        });
+        let mut b = Battery::new(&v);
+        // 0.01 % of 7200 A·s per percent at 96 V in 1 s: 6912 W of chemical power; the
+        // terminals give 90 % of it out, and take it over 90 % in.
+        b.soc_pct = 99.99;
+        assert!((b.max_charge_w(1.0) - 6912.0 / 0.9).abs() < 1e-6);
+        b.soc_pct = 5.01;
+        assert!((b.max_discharge_w(1.0) - 6912.0 * 0.9).abs() < 1e-6);
     }
 }
