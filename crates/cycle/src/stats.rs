@@ -1718,4 +1718,44 @@ mod tests {
         let none = VspDistribution::from_seconds(&[0.0, 0.0], 0.0);
         assert_eq!(none.time_pct, [0.0, 0.0]);
     }
+
+    #[test]
+    fn a_slow_interval_splits_into_idle_creep_and_cruise_at_its_crossings() {
+        let th = Thresholds::default();
+        let grid = SafdBins::default().grid();
+        // 0 → 2 m/s in 25 s (0.08 m/s², under the 0.1 threshold: no mode by acceleration).
+        // Below 1 km/h = 0.2778 m/s for 0.2778/2 of the time: 3.4722 s idle; below 5 km/h =
+        // 1.3889 m/s for 0.6944 of it: 25·(0.6944 − 0.1389) = 13.8889 s creeping; the
+        // remaining 7.6389 s cruising.
+        let s = Sums::over_slices(&[0.0, 25.0], &[0.0, 2.0], 0, 1, &th, &grid, |_, _| {});
+        assert!((s.idle_s - 25.0 / 7.2).abs() < 1e-12, "{}", s.idle_s);
+        assert!(
+            (s.creep_s - 25.0 * 4.0 / 7.2).abs() < 1e-12,
+            "{}",
+            s.creep_s
+        );
+        assert!(
+            (s.cruise_s - (25.0 - 25.0 * 5.0 / 7.2)).abs() < 1e-12,
+            "{}",
+            s.cruise_s
+        );
+        assert_eq!((s.accel_s, s.decel_s), (0.0, 0.0));
+    }
+
+    #[test]
+    fn an_acceleration_exactly_at_the_threshold_is_cruising() {
+        // ±0.5 m/s² against a 0.5 m/s² threshold ("a > this is accelerating, a < −this
+        // decelerating"), at 2–2.5 m/s, above the creep speed: both intervals cruise.
+        let th = Thresholds {
+            accel_threshold_mps2: 0.5,
+            ..Thresholds::default()
+        };
+        let grid = SafdBins::default().grid();
+        let t = [0.0, 1.0, 2.0];
+        let s = Sums::over_slices(&t, &[2.0, 2.5, 2.0], 0, 2, &th, &grid, |_, _| {});
+        assert_eq!((s.cruise_s, s.accel_s, s.decel_s), (2.0, 0.0, 0.0));
+        // Just past it: one second of each.
+        let s = Sums::over_slices(&t, &[2.0, 2.5625, 2.0], 0, 2, &th, &grid, |_, _| {});
+        assert_eq!((s.cruise_s, s.accel_s, s.decel_s), (0.0, 1.0, 1.0));
+    }
 }

@@ -945,4 +945,19 @@ mod tests {
         b.soc_pct = 5.01;
         assert!((b.max_discharge_w(1.0) - 6912.0 * 0.9).abs() < 1e-6);
     }
+
+    #[test]
+    fn the_integrator_adds_the_error_unless_saturated_or_off() {
+        let mut d = Driver::new(&Vehicle::default_study());
+        d.ki = 0.5;
+        d.integral_m = 1.0;
+        // 2 m/s short for 1.5 s: 3 m more.
+        d.update(2.0, 1.5, false);
+        assert_eq!(d.integral_m, 4.0);
+        d.update(2.0, 1.5, true);
+        assert_eq!(d.integral_m, 4.0);
+        d.ki = 0.0;
+        d.update(2.0, 1.5, false);
+        assert_eq!(d.integral_m, 4.0);
+    }
 }
