@@ -17,5 +17,5 @@ pub fn print_json(value: &impl serde::Serialize) -> anyhow::Result<()> {
 /// Writes a cycle as MCAP (see `drivecycle_pipeline::mcap::cycle_bytes`).
 pub fn write_cycle_mcap(path: &Path, c: &drivecycle_cycle::Cycle) -> anyhow::Result<()> {
     let bytes = drivecycle_pipeline::mcap::cycle_bytes(c)?;
-    write_file(path, |w| Ok(w.write_all(&bytes)?))
+    write_bytes(path, &bytes)
 }

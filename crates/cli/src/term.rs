@@ -2,7 +2,7 @@
 //! spinners. `--quiet` silences all of it, `--verbose` adds each stage's record even when
 //! stderr is not a terminal; bars and spinners are drawn only on a terminal.
 
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::sync::atomic::{AtomicU8, AtomicUsize, Ordering};
 use std::time::Duration;
 
@@ -38,6 +38,23 @@ pub fn level() -> Level {
 pub fn note(line: &str) {
     if level() > Level::Quiet {
         eprintln!("{line}");
+    }
+}
+
+/// A command's text on stdout.
+pub fn print(text: &str) -> std::io::Result<()> {
+    std::io::stdout().lock().write_all(text.as_bytes())
+}
+
+/// A command's text on stdout or, when stdout carries the command's data (`-o -`), on stderr
+/// unless `--quiet`, so that the two do not mix.
+pub fn print_beside(text: &str, data_on_stdout: bool) -> std::io::Result<()> {
+    if !data_on_stdout {
+        print(text)
+    } else if level() > Level::Quiet {
+        std::io::stderr().lock().write_all(text.as_bytes())
+    } else {
+        Ok(())
     }
 }
 
@@ -108,97 +125,11 @@ pub fn spinner(what: &str) -> ProgressBar {
     b
 }
 
-/// `text` with every line over 80 columns wrapped at spaces, continuation lines indented to
-/// where the line's value starts (after a label and a run of two or more spaces), so label–value
-/// summaries stay within 80 columns.
-pub fn fit_80(text: &str) -> String {
-    const WIDTH: usize = 80;
-    let mut out = String::with_capacity(text.len() + 64);
-    for line in text.lines() {
-        let chars: Vec<char> = line.chars().collect();
-        if chars.len() <= WIDTH {
-            out.push_str(line);
-            out.push('\n');
-            continue;
-        }
-        // The value starts after the first run of two spaces that follows a non-space.
-        let lead = chars.iter().take_while(|c| **c == ' ').count();
-        let hang = (lead..chars.len().saturating_sub(1))
-            .find(|&i| chars[i] == ' ' && chars[i + 1] == ' ' && i > lead)
-            .map(|i| i + chars[i..].iter().take_while(|c| **c == ' ').count())
-            .filter(|&h| h < WIDTH / 2)
-            .unwrap_or(lead + 2);
-        let mut rest: &[char] = &chars;
-        let mut first = true;
-        while !rest.is_empty() {
-            let room = if first { WIDTH } else { WIDTH - hang };
-            if !first {
-                out.extend(std::iter::repeat_n(' ', hang));
-            }
-            if rest.len() <= room {
-                out.extend(rest);
-                out.push('\n');
-                break;
-            }
-            // Break at the last space that leaves the line within the width.
-            let cut = rest[..=room]
-                .iter()
-                .rposition(|&c| c == ' ')
-                .filter(|&k| k > 0 && (!first || k > hang))
-                .unwrap_or(room);
-            out.extend(
-                rest[..cut]
-                    .iter()
-                    .rev()
-                    .skip_while(|c| **c == ' ')
-                    .collect::<Vec<_>>()
-                    .into_iter()
-                    .rev(),
-            );
-            out.push('\n');
-            rest = &rest[cut..];
-            while rest.first() == Some(&' ') {
-                rest = &rest[1..];
-            }
-            first = false;
-        }
-    }
-    out
-}
-
 /// The notes of a library call (`drivecycle_pipeline::commands`) as [`note`]s, as they come.
 pub struct Notes;
 
 impl drivecycle_pipeline::Progress for Notes {
     fn note(&mut self, line: &str) {
         note(line);
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::fit_80;
-
-    #[test]
-    fn long_label_value_lines_wrap_under_their_value() {
-        // 21 columns of label, then a value of 30 five-letter words (179 columns in all):
-        // broken at spaces into lines of at most 80, continued at column 21.
-        let value = vec!["abcde"; 30].join(" ");
-        let line = format!("  limits             {value}");
-        let out = fit_80(&format!("short line\n{line}\n"));
-        let lines: Vec<&str> = out.lines().collect();
-        assert_eq!(lines[0], "short line");
-        assert!(lines.iter().all(|l| l.chars().count() <= 80), "{out}");
-        assert!(lines[1].starts_with("  limits             abcde"));
-        assert!(
-            lines[2..]
-                .iter()
-                .all(|l| l.starts_with(&" ".repeat(21)) && !l[21..].starts_with(' ')),
-            "{out}"
-        );
-        // Nothing lost: the words, in order.
-        let words: Vec<&str> = out.split_whitespace().collect();
-        assert_eq!(words.len(), 2 + 1 + 30);
-        assert!(words[3..].iter().all(|w| *w == "abcde"));
     }
 }

@@ -674,6 +674,16 @@ fn remove_old(
     left
 }
 
+/// Writes `bytes` into `path` (see [`write_file`]): for files a library encoded whole.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    write_file(path, |w| Ok(w.write_all(bytes)?))
+}
+
+/// [`prepare`] for bytes encoded whole.
+pub fn prepare_bytes(path: &Path, bytes: &[u8]) -> anyhow::Result<Pending> {
+    prepare(path, |w| Ok(w.write_all(bytes)?))
+}
+
 /// Serialises `value` as pretty JSON into `path` (see [`write_file`]).
 pub fn write_json(path: &Path, value: &impl serde::Serialize) -> anyhow::Result<()> {
     write_file(path, |w| {

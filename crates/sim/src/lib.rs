@@ -25,6 +25,7 @@ pub mod motor_map;
 mod sizing;
 mod sweep;
 pub mod table;
+pub mod text;
 mod vehicle;
 
 pub use analysis::{

@@ -437,7 +437,7 @@ fn write_table_or_json<T: serde::Serialize>(
     crate::output::guard(inputs.iter().copied(), [path])?;
     if crate::parquet::wants_parquet(path) {
         let bytes = crate::parquet::records_bytes(rows)?;
-        crate::output::write_file(path, |w| Ok(w.write_all(&bytes)?))
+        crate::output::write_bytes(path, &bytes)
     } else {
         crate::output::write_json(path, json)
     }

@@ -13,7 +13,7 @@ use drivecycle_pipeline::ingest_job::{
 };
 use drivecycle_trace::{Columns, TraceWriter};
 
-use crate::output::{is_stdout, prepare, Pending, Spool};
+use crate::output::{is_stdout, prepare_bytes, Pending, Spool};
 
 #[derive(Subcommand)]
 pub enum Commands {
@@ -238,7 +238,7 @@ impl IngestArgs {
         });
         let done = job.write(read, &mut files)?;
         if let Some(r) = &done.reports {
-            crate::output::write_file(&r.path, |w| Ok(w.write_all(&r.bytes)?))?;
+            crate::output::write_bytes(&r.path, &r.bytes)?;
         }
         self.finish(&done.summary, job.file_mode)
     }
@@ -302,9 +302,9 @@ impl Outputs for Files {
 
     /// Writes a trace, its report and its segments: all of them or none.
     fn put(&mut self, files: TraceFiles<Spooled>) -> anyhow::Result<()> {
-        let bytes = |f: &FileBytes| prepare(&f.path, |w| Ok(w.write_all(&f.bytes)?));
+        let bytes = |f: &FileBytes| prepare_bytes(&f.path, &f.bytes);
         let first = match files.body {
-            TraceBody::Bytes(b) => prepare(&files.path, |w| Ok(w.write_all(&b)?))?,
+            TraceBody::Bytes(b) => prepare_bytes(&files.path, &b)?,
             TraceBody::Spooled(s) => s.into_pending(&files.path)?,
         };
         let mut pending = vec![first];

@@ -13,7 +13,7 @@ use drivecycle_pipeline::folder;
 use drivecycle_pipeline::report::Rendered;
 use drivecycle_pipeline::results::RunInfo;
 
-use crate::output::write_file;
+use crate::output::write_bytes;
 
 #[derive(Subcommand)]
 pub enum Commands {
@@ -52,7 +52,7 @@ impl Commands {
             &mut drivecycle_pipeline::Quiet,
         )?;
         for f in &r.files {
-            write_file(&a.dir.join(&f.path), |w| Ok(w.write_all(&f.bytes)?))?;
+            write_bytes(&a.dir.join(&f.path), &f.bytes)?;
         }
         let run = with_rendered(run, &r, &a.dir)?;
         crate::output::write_json(&a.dir.join(files::RUN_JSON), &run)?;

@@ -17,7 +17,7 @@ use drivecycle_pipeline::{checks, files, Done, Job, Progress, RunOptions};
 use indicatif::ProgressBar;
 
 use crate::cmd::cycle::MethodArg;
-use crate::output::{write_file, write_json};
+use crate::output::{write_bytes, write_json};
 
 #[derive(Subcommand)]
 pub enum Commands {
@@ -231,7 +231,7 @@ fn write_report(
     let back = folder::read(out)?;
     let rendered = drivecycle_pipeline::report::render(&back, png, p)?;
     for f in &rendered.files {
-        write_file(&out.join(&f.path), |w| Ok(w.write_all(&f.bytes)?))?;
+        write_bytes(&out.join(&f.path), &f.bytes)?;
     }
     // run.json last: the manifest of every file above, which `report` and the next run trust.
     let info = RunInfo {
@@ -257,7 +257,7 @@ fn run(a: RunArgs) -> anyhow::Result<()> {
     let mut progress = Spinners::default();
     let mut data: Vec<OutFile> = Vec::new();
     let done = drivecycle_pipeline::run(&job, &mut progress, &mut |f| {
-        write_file(&out.join(&f.path), |w| Ok(w.write_all(&f.bytes)?))?;
+        write_bytes(&out.join(&f.path), &f.bytes)?;
         data.push(f.clone());
         Ok(())
     })?;

@@ -1,18 +1,17 @@
 //! `drivecycle vehicle | analyze | sim | sweep | size-battery`: the EV drivetrain on drive
 //! cycles.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::{Args, Subcommand, ValueEnum};
 use drivecycle_cycle::Cycle;
 use drivecycle_sim::{
-    gear_report, simulate, size_battery, sweep_counted, ControllerKind, Param, SimOptions,
-    SizingBasis, SizingRequest, Summary, Vehicle, DEFAULT_VEHICLE_TOML,
+    gear_report, simulate, size_battery, sweep_counted, text, ControllerKind, Param, SimOptions,
+    SizingBasis, SizingRequest, Vehicle, DEFAULT_VEHICLE_TOML,
 };
 
-use crate::output::{print_json, write_file, write_json};
+use crate::output::{print_json, write_bytes, write_file, write_json};
 
 #[derive(Subcommand)]
 pub enum Commands {
@@ -215,6 +214,10 @@ fn load_cycle(name: &str) -> anyhow::Result<Cycle> {
     }
 }
 
+fn load_cycles(names: &[String]) -> anyhow::Result<Vec<Cycle>> {
+    names.iter().map(|c| load_cycle(c)).collect()
+}
+
 impl Commands {
     pub fn run(self) -> anyhow::Result<()> {
         match self {
@@ -235,113 +238,21 @@ fn run_vehicle(a: VehicleArgs) -> anyhow::Result<()> {
     if a.json {
         return print_json(&v);
     }
-    let mut out = std::io::stdout().lock();
     match &a.vehicle.vehicle {
-        None => out.write_all(DEFAULT_VEHICLE_TOML.as_bytes())?,
-        Some(p) => {
-            let pack = v.pack();
-            writeln!(out, "{}: valid", p.display())?;
-            writeln!(out, "  name            {}", v.name)?;
-            writeln!(out, "  mass            {:.1} kg", v.mass_kg())?;
-            writeln!(out, "  frontal area    {:.3} m²", v.frontal_area_m2())?;
-            writeln!(
-                out,
-                "  gear            {} (overall ratio {:.4})",
-                v.gearbox.selected_gear,
-                v.selected_ratio()
-            )?;
-            writeln!(
-                out,
-                "  pack            {:.1} V, {:.1} A·h, {:.2} kWh, {:.1} mΩ, {:.0} A max",
-                pack.voltage_v,
-                pack.capacity_ah,
-                pack.energy_kwh(),
-                pack.resistance_ohm * 1000.0,
-                pack.max_discharge_current_a
-            )?;
-        }
+        None => crate::term::print(DEFAULT_VEHICLE_TOML)?,
+        Some(p) => crate::term::print(&text::vehicle_check(p, &v))?,
     }
     Ok(())
 }
 
 fn run_analyze(a: AnalyzeArgs) -> anyhow::Result<()> {
     let v = a.vehicle.load()?;
-    let cycles: Vec<Cycle> = a
-        .cycles
-        .iter()
-        .map(|c| load_cycle(c))
-        .collect::<anyhow::Result<_>>()?;
+    let cycles = load_cycles(&a.cycles)?;
     let report = gear_report(&v, &cycles);
     if a.json {
         return print_json(&report);
     }
-    let mut out = std::io::stdout().lock();
-    writeln!(
-        out,
-        "Vehicle: {} ({:.0} kg); motor {:.0} N·m, {:.0} kW, {:.0}–{:.0} rpm",
-        v.name,
-        v.mass_kg(),
-        v.motor.peak_torque_nm,
-        v.motor.peak_power_kw,
-        v.motor.base_speed_rpm,
-        v.motor.max_speed_rpm
-    )?;
-    writeln!(out)?;
-    writeln!(out, "Speed in each gear (Table 6)")?;
-    writeln!(
-        out,
-        "{:>4} {:>8} {:>14} {:>14}",
-        "gear",
-        "ratio",
-        format!("@{:.0}rpm_kmh", v.motor.max_speed_rpm),
-        format!("@{:.0}rpm_kmh", v.motor.base_speed_rpm)
-    )?;
-    for s in &report.gear_speeds {
-        writeln!(
-            out,
-            "{:>4} {:>8.4} {:>14.3} {:>14.3}",
-            s.gear, s.overall_ratio, s.speed_at_max_rpm_kmh, s.speed_at_base_rpm_kmh
-        )?;
-    }
-    for an in &report.cycles {
-        writeln!(out)?;
-        writeln!(
-            out,
-            "{}: {:.3} km in {:.0} s; peak traction power {:.2} kW at t = {} s; \
-             traction energy {:.0} Wh = {:.1} Wh/km",
-            an.cycle,
-            an.distance_km,
-            an.duration_s,
-            an.peak_power_kw,
-            an.peak_power_time_s,
-            an.traction_energy_wh,
-            an.wh_per_km
-        )?;
-        writeln!(
-            out,
-            "{:>4} {:>8} {:>14} {:>13}  envelope",
-            "gear", "ratio", "max_torque_nm", "max_motor_rpm"
-        )?;
-        for g in &an.gears {
-            let verdict = if g.violations.is_empty() {
-                "inside".to_string()
-            } else {
-                let parts: Vec<String> = g
-                    .violations
-                    .iter()
-                    .map(|x| format!("{} {:.1} > {:.1}", x.limit.as_str(), x.value, x.allowed))
-                    .collect();
-                format!("exceeds {}", parts.join(", "))
-            };
-            writeln!(
-                out,
-                "{:>4} {:>8.4} {:>14.1} {:>13.0}  {}",
-                g.gear, g.overall_ratio, g.max_torque_nm, g.max_motor_speed_rpm, verdict
-            )?;
-        }
-    }
-    writeln!(out)?;
-    writeln!(out, "Recommended gear: {}", report.recommendation.reason)?;
+    crate::term::print(&text::gear_report(&v, &report))?;
     Ok(())
 }
 
@@ -367,13 +278,13 @@ fn run_sim(a: SimArgs) -> anyhow::Result<()> {
     // Everything is computed before any file is touched, and each file is written whole.
     if let Some(p) = &a.out {
         if crate::output::wants_mcap(p) {
-            write_steps_mcap(p, &r.steps)?;
+            write_bytes(p, &drivecycle_pipeline::mcap::steps_bytes(&r.steps)?)?;
         } else if crate::parquet::wants_parquet(p) {
             // The CSV's columns, values unrounded, units as field metadata.
             let bytes = crate::parquet::records_bytes(&r.steps)?;
-            write_file(p, |w| Ok(w.write_all(&bytes)?))?;
+            write_bytes(p, &bytes)?;
         } else {
-            write_steps(p, &r.steps)?;
+            write_file(p, |w| Ok(drivecycle_sim::csv::write_steps(w, &r.steps)?))?;
         }
     }
     if let Some(p) = &a.summary {
@@ -382,169 +293,12 @@ fn run_sim(a: SimArgs) -> anyhow::Result<()> {
     if a.json {
         return print_json(&r.summary);
     }
-    // With a file on stdout, the text goes to stderr so as not to mix with it.
     let to_stdout = a
         .out
         .iter()
         .chain(&a.summary)
         .any(|p| crate::output::is_stdout(p));
-    if to_stdout && crate::term::level() == crate::term::Level::Quiet {
-        Ok(())
-    } else if to_stdout {
-        print_summary_fit(&mut std::io::stderr().lock(), &r.summary, &v)
-    } else {
-        print_summary_fit(&mut std::io::stdout().lock(), &r.summary, &v)
-    }
-}
-
-/// The steps as MCAP (see `drivecycle_pipeline::mcap::steps_bytes`).
-fn write_steps_mcap(path: &Path, steps: &[drivecycle_sim::Step]) -> anyhow::Result<()> {
-    let bytes = drivecycle_pipeline::mcap::steps_bytes(steps)?;
-    write_file(path, |w| Ok(w.write_all(&bytes)?))
-}
-
-fn write_steps(path: &Path, steps: &[drivecycle_sim::Step]) -> anyhow::Result<()> {
-    write_file(path, |w| Ok(drivecycle_sim::csv::write_steps(w, steps)?))
-}
-
-fn opt_km(x: Option<f64>) -> String {
-    x.map_or("— (no SoC drop)".to_string(), |r| format!("{r:.1} km"))
-}
-
-/// [`print_summary`] within 80 columns.
-fn print_summary_fit(o: &mut impl Write, s: &Summary, v: &Vehicle) -> anyhow::Result<()> {
-    let mut buf = Vec::new();
-    print_summary(&mut buf, s, v)?;
-    o.write_all(crate::term::fit_80(&String::from_utf8_lossy(&buf)).as_bytes())?;
-    Ok(())
-}
-
-fn print_summary(o: &mut impl Write, s: &Summary, v: &Vehicle) -> anyhow::Result<()> {
-    let e = &s.energy;
-    writeln!(
-        o,
-        "{} on {}, gear {}, regen {} %",
-        s.vehicle,
-        s.cycle,
-        s.gear,
-        (s.regen_share * 1e4).round() / 1e2
-    )?;
-    writeln!(
-        o,
-        "  distance           {:.3} km driven ({:.3} km asked) in {} s",
-        s.distance_km, s.cycle_distance_km, s.duration_s
-    )?;
-    writeln!(
-        o,
-        "  battery energy     {:.3} kWh net at the terminals ({:.3} out, {:.3} in) = {:.1} Wh/km",
-        e.battery_net_kwh, e.battery_out_kwh, e.battery_in_kwh, s.wh_per_km
-    )?;
-    writeln!(
-        o,
-        "  regenerated        {:.3} kWh = {:.1} % of the consumption without regeneration",
-        e.regen_kwh, s.regen_share_of_consumption_pct
-    )?;
-    writeln!(
-        o,
-        "  where it went      traction {:.3}, motor loss {:.3}, driveline loss {:.3}, aux {:.3}, \
-         battery heat {:.3} kWh",
-        e.traction_kwh, e.motor_loss_kwh, e.driveline_loss_kwh, e.aux_kwh, e.battery_loss_kwh
-    )?;
-    writeln!(
-        o,
-        "  state of charge    {:.2} % → {:.2} %{}",
-        s.soc_start_pct,
-        s.soc_final_pct,
-        s.depleted_at_s
-            .map_or(String::new(), |t| format!(" (empty at t = {t} s)"))
-    )?;
-    writeln!(
-        o,
-        "  range              {} by SoC (section 3.10), {} on usable energy",
-        opt_km(s.range_soc_km),
-        s.range_energy_km
-            .map_or("—".to_string(), |r| format!("{r:.1} km"))
-    )?;
-    writeln!(
-        o,
-        "  battery current    {:.1} A max discharge (pack limit {:.0} A{}), {:.1} A max regen; \
-         lowest voltage {:.1} V",
-        s.max_discharge_current_a,
-        s.pack_max_discharge_current_a,
-        if s.time_over_current_limit_s > 0.0 {
-            format!(", exceeded for {} s", s.time_over_current_limit_s)
-        } else {
-            String::new()
-        },
-        s.max_regen_current_a,
-        s.min_terminal_voltage_v
-    )?;
-    let over = |t: f64| {
-        if t > 0.0 {
-            format!(" (over for {t:.1} s)")
-        } else {
-            String::new()
-        }
-    };
-    let kw = |x: Option<f64>| x.map_or("none".to_string(), |k| format!("{k:.1} kW"));
-    writeln!(
-        o,
-        "  limits             {}: charge current {:.1} A of {:.0} A{}; battery power {:.2} kW out \
-         (limit {}){}, {:.2} kW in (limit {}){}; motor speed {:.0} of {:.0} rpm{}",
-        if s.limits_enforced {
-            "enforced"
-        } else {
-            "reported only"
-        },
-        s.max_regen_current_a,
-        s.pack_max_charge_current_a,
-        over(s.time_over_charge_current_limit_s),
-        s.peak_battery_power_kw,
-        kw(s.battery_discharge_power_limit_kw),
-        over(s.time_over_discharge_power_limit_s),
-        s.peak_battery_charge_power_kw,
-        kw(s.battery_charge_power_limit_kw),
-        over(s.time_over_charge_power_limit_s),
-        s.max_motor_speed_rpm,
-        s.motor_max_speed_rpm,
-        over(s.time_over_motor_speed_limit_s)
-    )?;
-    writeln!(
-        o,
-        "  motor              peak {:.2} kW, regen {:.2} kW; torque {:.1} to {:.1} N·m; \
-         loss {:.2}–{:.2} kW",
-        s.peak_motor_power_kw,
-        s.peak_regen_power_kw,
-        s.min_torque_nm,
-        s.max_torque_nm,
-        s.min_motor_loss_kw,
-        s.max_motor_loss_kw
-    )?;
-    writeln!(
-        o,
-        "  at a limit         torque {} s, regen {} s, battery {} s, motor speed {} s, \
-         adhesion {} s",
-        s.time_at_torque_limit_s,
-        s.time_at_regen_limit_s,
-        s.time_battery_limited_s,
-        s.time_at_motor_speed_limit_s,
-        s.time_at_adhesion_limit_s
-    )?;
-    if v.battery.thermal.is_some() {
-        writeln!(
-            o,
-            "  cell temperature   {:.1} °C at the end, {:.1} °C highest",
-            s.final_cell_temperature_c, s.max_cell_temperature_c
-        )?;
-    }
-    if s.gear_shifts > 0 {
-        writeln!(o, "  gearbox            {} gear changes", s.gear_shifts)?;
-    }
-    writeln!(
-        o,
-        "  cycle following    max error {:.2} km/h, RMS {:.2} km/h, {} s outside ±2 km/h",
-        s.max_speed_error_kmh, s.rms_speed_error_kmh, s.time_outside_2kmh_s
-    )?;
+    crate::term::print_beside(&text::summary(&r.summary, &v), to_stdout)?;
     Ok(())
 }
 
@@ -558,11 +312,7 @@ fn run_sweep(a: SweepArgs) -> anyhow::Result<()> {
     )?;
     let v = a.vehicle.load()?;
     let param = Param::from(a.param);
-    let cycles: Vec<Cycle> = a
-        .cycles
-        .iter()
-        .map(|c| load_cycle(c))
-        .collect::<anyhow::Result<_>>()?;
+    let cycles = load_cycles(&a.cycles)?;
     let values = param.values(a.from, a.to, a.steps)?;
     let rows = crate::term::counted((values.len() * cycles.len()) as u64, "sweep", |done| {
         sweep_counted(&v, param, &values, &cycles, done)
@@ -582,70 +332,13 @@ fn run_sweep(a: SweepArgs) -> anyhow::Result<()> {
             rows: &rows,
         });
     }
-    print_sweep(&mut std::io::stdout().lock(), name, &rows)?;
-    Ok(())
-}
-
-/// The sweep as two tables that fit 80 columns: the forward model's results, then the
-/// quasi-static demand (the study's section 4.3), each row keyed by value and cycle.
-fn print_sweep(
-    o: &mut impl Write,
-    name: &str,
-    rows: &[drivecycle_sim::SweepRow],
-) -> std::io::Result<()> {
-    let pw = name.len().max(8);
-    let cw = rows.iter().map(|r| r.cycle.len()).max().unwrap_or(0).max(5);
-    let value = |r: &drivecycle_sim::SweepRow| format!("{}", (r.value * 1e6).round() / 1e6);
-    writeln!(o, "Forward model:")?;
-    writeln!(
-        o,
-        "{name:>pw$} {:<cw$} {:>9} {:>7} {:>6} {:>11} {:>8} {:>7}",
-        "cycle", "torque_nm", "peak_kw", "wh_km", "soc_end_pct", "range_km", "i_max_a"
-    )?;
-    for r in rows {
-        writeln!(
-            o,
-            "{:>pw$} {:<cw$} {:>9.1} {:>7.2} {:>6.1} {:>11.2} {:>8} {:>7.1}",
-            value(r),
-            r.cycle,
-            r.max_torque_nm,
-            r.peak_motor_power_kw,
-            r.wh_per_km,
-            r.soc_final_pct,
-            r.range_soc_km.map_or("—".into(), |x| format!("{x:.1}")),
-            r.max_discharge_current_a
-        )?;
-    }
-    writeln!(
-        o,
-        "Quasi-static demand in the selected gear (study section 4.3):"
-    )?;
-    writeln!(
-        o,
-        "{name:>pw$} {:<cw$} {:>9} {:>7} {:>6}",
-        "cycle", "torque_nm", "peak_kw", "wh_km"
-    )?;
-    for r in rows {
-        writeln!(
-            o,
-            "{:>pw$} {:<cw$} {:>9.1} {:>7.2} {:>6.1}",
-            value(r),
-            r.cycle,
-            r.qs_max_torque_nm,
-            r.qs_peak_power_kw,
-            r.qs_wh_per_km
-        )?;
-    }
+    crate::term::print(&text::sweep(name, &rows))?;
     Ok(())
 }
 
 fn run_size(a: SizeArgs) -> anyhow::Result<()> {
     let v = a.vehicle.load()?;
-    let cycles: Vec<Cycle> = a
-        .cycles
-        .iter()
-        .map(|c| load_cycle(c))
-        .collect::<anyhow::Result<_>>()?;
+    let cycles = load_cycles(&a.cycles)?;
     let req = SizingRequest::for_vehicle(
         &v,
         a.range_km,
@@ -657,83 +350,10 @@ fn run_size(a: SizeArgs) -> anyhow::Result<()> {
         },
         a.wh_per_km,
     )?;
-    let cell = req.cell;
     let r = size_battery(&v, &cycles, &req)?;
     if a.json {
         return print_json(&r);
     }
-    // Written whole, then wrapped within 80 columns.
-    let mut o: Vec<u8> = Vec::new();
-    writeln!(
-        o,
-        "Energy per km (quasi-static at the wheels | forward model at the battery):"
-    )?;
-    for c in &r.cycles {
-        writeln!(
-            o,
-            "  {:<12} {:>7.1} Wh/km | {:>7.1} Wh/km",
-            c.cycle, c.quasi_static_wh_per_km, c.forward_wh_per_km
-        )?;
-    }
-    let basis = match req.basis {
-        SizingBasis::QuasiStatic => "quasi-static, the study's method",
-        SizingBasis::Forward => "forward model, within the SoC window",
-    };
-    writeln!(
-        o,
-        "Sizing for {} km at {:.1} Wh/km ({}{}): {:.3} kWh needed",
-        req.range_km,
-        r.design_wh_per_km,
-        basis,
-        r.design_cycle
-            .as_ref()
-            .map_or(String::new(), |c| format!(", from {c}")),
-        r.energy_needed_kwh
-    )?;
-    writeln!(
-        o,
-        "Cells: {:.2} V {:.0} A·h, {:.0} A max, {:.2} kg",
-        cell.voltage_v, cell.capacity_ah, cell.max_discharge_current_a, cell.mass_kg
-    )?;
-    writeln!(
-        o,
-        "  series           {} for {:.0} V → {:.1} V",
-        r.series, req.controller_voltage_v, r.pack_voltage_v
-    )?;
-    writeln!(
-        o,
-        "  parallel         {} for the energy, {} for the current → {}",
-        r.parallel_for_energy, r.parallel_for_current, r.parallel
-    )?;
-    writeln!(
-        o,
-        "  pack             {}S{}P = {} cells, {:.1} A·h, {:.2} kWh, {:.1} kg of cells",
-        r.series, r.parallel, r.cells, r.pack_capacity_ah, r.pack_energy_kwh, r.cell_mass_kg
-    )?;
-    writeln!(
-        o,
-        "  peak current     {:.0} kW / {:.0} V = {:.1} A against {:.0} A: {}",
-        req.peak_power_kw,
-        req.controller_voltage_v,
-        r.peak_current_a,
-        r.pack_max_current_a,
-        if r.current_ok { "ok" } else { "TOO HIGH" }
-    )?;
-    if let Some(range) = r.sized_range_km {
-        writeln!(
-            o,
-            "  forward check    {:.1} km range by SoC, {:.1} A max battery current at {:.0} kg{}",
-            range,
-            r.sized_max_current_a,
-            r.sized_vehicle_mass_kg,
-            r.design_cycle
-                .as_ref()
-                .or(r.cycles.first().map(|c| &c.cycle))
-                .map_or(String::new(), |c| format!(" on {c}"))
-        )?;
-    }
-    std::io::stdout()
-        .lock()
-        .write_all(crate::term::fit_80(&String::from_utf8_lossy(&o)).as_bytes())?;
+    crate::term::print(&text::sizing(&req, &r))?;
     Ok(())
 }

@@ -248,9 +248,7 @@ fn write_outputs(
 ) -> anyhow::Result<()> {
     if parquet {
         let bytes = parquet_bytes(cols, grid)?;
-        let mut pending = vec![crate::output::prepare(&a.output, |w| {
-            Ok(w.write_all(&bytes)?)
-        })?];
+        let mut pending = vec![crate::output::prepare_bytes(&a.output, &bytes)?];
         if let Some(p) = sidecar_path {
             pending.push(crate::output::prepare_json(p, sidecar)?);
         }

@@ -1,6 +1,5 @@
 //! `drivecycle vehicle import`: a FASTSim 3 vehicle file as a drivecycle vehicle file.
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
@@ -47,10 +46,10 @@ impl Action {
         match &a.output {
             Some(p) => {
                 crate::output::guard([a.file.as_path()], [p.as_path()])?;
-                crate::output::write_file(p, |w| Ok(w.write_all(out.as_bytes())?))?
+                crate::output::write_bytes(p, out.as_bytes())?
             }
             None if a.json => {}
-            None => std::io::stdout().lock().write_all(out.as_bytes())?,
+            None => crate::term::print(&out)?,
         }
         if a.json {
             return crate::output::print_json(&serde_json::json!({
