@@ -12,7 +12,7 @@ use drivecycle_cycle::screen::{screen, Screen, ScreenOptions};
 use drivecycle_cycle::validate::{validate, Validation, ValidationOptions};
 use drivecycle_cycle::{
     split_population, Assessment, BuildOptions, BuildResult, Cycle, CycleStats, ExternalTerm,
-    Grouping, Groups, MicroTrip, StatsOptions, Thresholds, Weights,
+    Grouping, Groups, MicroTrip, StatsOptions, Thresholds, Weights, KMH_PER_MPS,
 };
 pub use drivecycle_ingest::quality::InputSummary;
 use serde::Serialize;
@@ -292,4 +292,40 @@ mod tests {
         assert!(json.get("population_traces").is_none());
         assert!(json["population"].is_null());
     }
+}
+
+/// `cycles`: one bundled cycle, its figures and where it comes from.
+#[derive(Debug, Clone, Serialize)]
+pub struct BundledCycle {
+    pub name: &'static str,
+    pub samples: usize,
+    pub step_s: f64,
+    pub duration_s: f64,
+    pub distance_km: f64,
+    pub avg_speed_kmh: f64,
+    pub max_speed_kmh: f64,
+    pub source: &'static str,
+}
+
+/// Every bundled cycle, in the order `drivecycle_cycle::BUNDLED` lists them.
+pub fn bundled_cycles() -> anyhow::Result<Vec<BundledCycle>> {
+    let mut rows = Vec::new();
+    for b in drivecycle_cycle::BUNDLED {
+        let c = b.load()?;
+        rows.push(BundledCycle {
+            name: b.name,
+            samples: c.len(),
+            step_s: c
+                .time_s
+                .get(1)
+                .zip(c.time_s.first())
+                .map_or(0.0, |(t1, t0)| t1 - t0),
+            duration_s: c.duration_s(),
+            distance_km: c.distance_m() / 1000.0,
+            avg_speed_kmh: c.distance_m() / c.duration_s() * KMH_PER_MPS,
+            max_speed_kmh: c.speed_mps.iter().fold(0.0f64, |m, &v| m.max(v)) * KMH_PER_MPS,
+            source: b.source,
+        });
+    }
+    Ok(rows)
 }

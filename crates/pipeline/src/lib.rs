@@ -30,6 +30,7 @@ pub mod mcap;
 pub mod report;
 pub mod results;
 pub mod stages;
+pub mod text;
 
 use std::path::{Path, PathBuf};
 

@@ -1,15 +1,15 @@
 //! `drivecycle stats | microtrips | build | compare`: statistics of cycles and traces, their
 //! micro-trips, and building a representative cycle from a population of traces.
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand, ValueEnum};
 use drivecycle_cycle::{
-    BuildOptions, BuildResult, CycleStats, Gates, Grouping, Groups, MarkovOptions, Method, Param,
-    SafdBins, Source, StatsOptions, Thresholds, Weights, KMH_PER_MPS,
+    BuildOptions, Gates, Grouping, MarkovOptions, Method, SafdBins, StatsOptions, Thresholds,
+    Weights,
 };
 use drivecycle_pipeline::commands::{self, load_all};
+use drivecycle_pipeline::text;
 
 use crate::term::Notes;
 
@@ -322,82 +322,6 @@ impl Commands {
     }
 }
 
-/// A cycle's name for a table column: the file stem of a path (and `#K` for its segment K), at
-/// most `w` characters (the end).
-fn short(name: &str, w: usize) -> String {
-    if let Some((file, seg)) = name.rsplit_once(" segment ") {
-        if seg.parse::<u32>().is_ok() {
-            let s = format!("#{seg}");
-            return format!("{}{s}", short(file, w.saturating_sub(s.len())));
-        }
-    }
-    let p = std::path::Path::new(name);
-    let n = if name.contains(std::path::MAIN_SEPARATOR) || p.extension().is_some() {
-        p.file_stem()
-            .map_or(name.to_string(), |s| s.to_string_lossy().into_owned())
-    } else {
-        name.to_string()
-    };
-    let k = n.chars().count();
-    n.chars().skip(k.saturating_sub(w)).collect()
-}
-
-fn min_sec(s: f64) -> String {
-    let m = (s / 60.0).floor();
-    format!("{}:{:04.1}", m as i64, s - m * 60.0)
-}
-
-fn print_stats_table(out: &mut impl Write, stats: &[CycleStats]) -> anyhow::Result<()> {
-    let w = stats
-        .iter()
-        .map(|s| short(&s.name, 28).chars().count())
-        .max()
-        .unwrap_or(0)
-        .clamp(10, 28);
-    write!(out, "{:<24}", "statistic")?;
-    for s in stats {
-        let name = short(&s.name, w);
-        write!(out, " {name:>w$}")?;
-    }
-    writeln!(out)?;
-    let row = |out: &mut dyn Write, label: &str, f: &dyn Fn(&CycleStats) -> String| {
-        write!(out, "{label:<24}")?;
-        for s in stats {
-            write!(out, " {:>w$}", f(s))?;
-        }
-        writeln!(out)
-    };
-    row(out, "samples", &|s| s.samples.to_string())?;
-    row(out, "step_s", &|s| {
-        if (s.step_max_s - s.step_min_s).abs() < 1e-9 {
-            format!("{}", s.step_min_s)
-        } else {
-            format!("{:.3}–{:.3}", s.step_min_s, s.step_max_s)
-        }
-    })?;
-    row(out, "duration_s", &|s| format!("{:.1}", s.duration_s))?;
-    row(out, "duration_min:s", &|s| min_sec(s.duration_s))?;
-    row(out, "distance_km", &|s| {
-        format!("{:.3}", s.distance_m / 1000.0)
-    })?;
-    for p in Param::ALL {
-        if p.is_distribution() {
-            continue;
-        }
-        let (label, _) = p.display(0.0);
-        let digits = if p.unit() == "m/s²" { 3 } else { 2 };
-        row(out, &label, &|s| {
-            format!("{:.digits$}", p.display(s.value(p)).1)
-        })?;
-    }
-    row(out, "stops", &|s| s.stops.to_string())?;
-    row(out, "microtrips", &|s| s.microtrips.to_string())?;
-    row(out, "safd_bins", &|s| {
-        format!("{}x{}", s.safd.speed_bins, s.safd.accel_bins)
-    })?;
-    Ok(())
-}
-
 fn run_stats(a: StatsArgs) -> anyhow::Result<()> {
     let o = a.thresholds.options()?;
     commands::input_summaries(&a.cycles, &mut Notes);
@@ -409,19 +333,7 @@ fn run_stats(a: StatsArgs) -> anyhow::Result<()> {
     if a.json {
         return crate::output::print_json(&stats);
     }
-    let mut out = std::io::stdout().lock();
-    print_stats_table(&mut out, &stats)?;
-    writeln!(
-        out,
-        "\nidle < {} km/h; creep < {} km/h at |a| ≤ {} m/s²; stop ≥ {} s;\n\
-         SAFD {} km/h × {} m/s² bins (--json for the values)",
-        o.thresholds.idle_speed_kmh,
-        o.thresholds.creep_speed_kmh,
-        o.thresholds.accel_threshold_mps2,
-        o.thresholds.min_stop_s,
-        o.safd.speed_step_kmh,
-        o.safd.accel_step_mps2
-    )?;
+    crate::term::print(&text::stats(&stats, &o))?;
     Ok(())
 }
 
@@ -443,22 +355,6 @@ fn write_table_or_json<T: serde::Serialize>(
     }
 }
 
-fn print_groups(out: &mut impl Write, g: &Groups) -> anyhow::Result<()> {
-    writeln!(
-        out,
-        "{:>5} {:>9} {:>9} {:>10} {:>6} {:>9} {:>8}",
-        "group", "from_kmh", "to_kmh", "microtrips", "usable", "time_s", "time_pct"
-    )?;
-    for gi in &g.groups {
-        writeln!(
-            out,
-            "{:>5} {:>9.2} {:>9.2} {:>10} {:>6} {:>9.1} {:>8.2}",
-            gi.group, gi.lo_kmh, gi.hi_kmh, gi.microtrips, gi.usable, gi.duration_s, gi.time_pct
-        )?;
-    }
-    Ok(())
-}
-
 fn run_microtrips(a: MicrotripsArgs) -> anyhow::Result<()> {
     let o = a.thresholds.options()?;
     let r = commands::microtrips(&a.traces, o.thresholds, &a.groups.grouping(), &mut Notes)?;
@@ -468,78 +364,7 @@ fn run_microtrips(a: MicrotripsArgs) -> anyhow::Result<()> {
     if a.json {
         return crate::output::print_json(&r);
     }
-    let mut out = std::io::stdout().lock();
-    // Within 80 columns by design: each trace's name on a line of its own above its rows.
-    let mut last: Option<&str> = None;
-    for m in &r.microtrips {
-        if last != Some(m.trace_name.as_str()) {
-            writeln!(out, "{}", short(&m.trace_name, 78))?;
-            writeln!(
-                out,
-                "  {:>3} {:>8} {:>8} {:>7} {:>8} {:>7} {:>7} {:>7} {:>5} usable",
-                "#", "start_s", "end_s", "dur_s", "dist_m", "avg_kmh", "max_kmh", "idle_s", "group",
-            )?;
-            last = Some(m.trace_name.as_str());
-        }
-        writeln!(
-            out,
-            "  {:>3} {:>8.1} {:>8.1} {:>7.1} {:>8.1} {:>7.2} {:>7.2} {:>7.1} {:>5} {}",
-            m.index,
-            m.start_s,
-            m.end_s,
-            m.duration_s,
-            m.distance_m,
-            m.avg_speed_mps * KMH_PER_MPS,
-            m.max_speed_mps * KMH_PER_MPS,
-            m.idle_s,
-            m.group,
-            if m.usable() {
-                "yes"
-            } else if !m.starts_at_rest {
-                "no: starts"
-            } else {
-                "no: ends"
-            }
-        )?;
-    }
-    writeln!(out)?;
-    print_groups(&mut out, &r.groups)?;
-    writeln!(
-        out,
-        "\n{} micro-trips in {} trace(s); stop = below {} km/h for ≥ {} s;\n\
-         a micro-trip exceeds {} km/h",
-        r.microtrips.len(),
-        r.traces,
-        o.thresholds.idle_speed_kmh,
-        o.thresholds.min_stop_s,
-        o.thresholds.creep_speed_kmh
-    )?;
-    Ok(())
-}
-
-fn print_assessment_rows(
-    out: &mut impl Write,
-    rows: &[drivecycle_cycle::ParamRow],
-) -> anyhow::Result<()> {
-    writeln!(
-        out,
-        "{:<24} {:>12} {:>12} {:>12} {:>7} {:>11}",
-        "parameter", "population", "chosen", "deviation_%", "weight", "weighted_%"
-    )?;
-    for r in rows {
-        let (label, pop) = r.param.display(r.population);
-        let (_, cand) = r.param.display(r.candidate);
-        let pop = if r.param.is_distribution() {
-            "-".to_string()
-        } else {
-            format!("{pop:.3}")
-        };
-        writeln!(
-            out,
-            "{:<24} {:>12} {:>12.3} {:>12.2} {:>7} {:>11.2}",
-            label, pop, cand, r.deviation_pct, r.weight, r.weighted_pct
-        )?;
-    }
+    crate::term::print(&text::microtrips(&r))?;
     Ok(())
 }
 
@@ -605,198 +430,10 @@ fn run_build(a: BuildArgs) -> anyhow::Result<()> {
     if a.json {
         return crate::output::print_json(&report);
     }
-    // With the cycle on stdout, the text goes to stderr so as not to mix with it.
-    if crate::output::is_stdout(&a.output) {
-        if crate::term::level() == crate::term::Level::Quiet {
-            return Ok(());
-        }
-        print_build(&mut std::io::stderr().lock(), &report, &a.output)?;
-        print_validation(&mut std::io::stderr().lock(), r, &report.validation)
-    } else {
-        print_build(&mut std::io::stdout().lock(), &report, &a.output)?;
-        print_validation(&mut std::io::stdout().lock(), r, &report.validation)
-    }
-}
-
-/// The external term, the convergence and the validation, a line each.
-fn print_validation(
-    out: &mut impl Write,
-    r: &BuildResult,
-    v: &drivecycle_cycle::validate::Validation,
-) -> anyhow::Result<()> {
-    if let Some(e) = &r.external {
-        writeln!(
-            out,
-            "{}: chosen {:.2} {} vs population {:.2} ({:+.2} %, weight {}, {} candidates evaluated)",
-            e.name,
-            e.candidate,
-            e.unit,
-            e.population,
-            e.deviation_pct,
-            e.weight,
-            e.candidates_evaluated
-        )?;
-    }
-    if !r.convergence.is_empty() {
-        let cells: Vec<String> = r
-            .convergence
-            .iter()
-            .map(|c| {
-                c.best_search_score.map_or_else(
-                    || format!("{}: -", c.candidates),
-                    |s| format!("{}: {s:.2}", c.candidates),
-                )
-            })
-            .collect();
-        writeln!(
-            out,
-            "convergence (candidates: best search score %): {}",
-            cells.join(", ")
-        )?;
-    }
-    if let Some(h) = &v.holdout {
-        writeln!(
-            out,
-            "hold-out {:.0} % ({} of {} traces held out, split seed {}): score {:.2} % on the {} built on, {:.2} % on the held-out",
-            h.holdout_pct,
-            h.held_out_traces.len(),
-            h.held_out_traces.len() + h.build_traces.len(),
-            h.split_seed,
-            h.build_score,
-            h.build_traces.len(),
-            h.holdout_score
-        )?;
-        if let (Some(b), Some(o)) = (&h.build_external, &h.holdout_external) {
-            writeln!(
-                out,
-                "hold-out {}: {:+.2} % against the built-on traces, {:+.2} % against the held-out",
-                b.name, b.deviation_pct, o.deviation_pct
-            )?;
-        }
-    }
-    if let Some(s) = &v.seeds {
-        writeln!(
-            out,
-            "{} seeds: score median {:.2} %, min {:.2}, max {:.2}, IQR {:.2} (q1 {:.2}, q3 {:.2}); the cycle is seed {}'s",
-            s.seeds.len(),
-            s.median,
-            s.min,
-            s.max,
-            s.iqr,
-            s.q1,
-            s.q3,
-            s.chosen_seed
-        )?;
-    }
-    Ok(())
-}
-
-fn trip_label(r: &BuildResult, k: usize) -> String {
-    r.microtrips.get(k).map_or_else(
-        || format!("?{k}"),
-        |m| {
-            let name = std::path::Path::new(&m.trace_name)
-                .file_stem()
-                .map_or(m.trace_name.clone(), |s| s.to_string_lossy().into_owned());
-            format!("{name}#{}", m.index)
-        },
-    )
-}
-
-fn print_build(
-    out: &mut impl Write,
-    report: &commands::BuildReport,
-    output: &std::path::Path,
-) -> anyhow::Result<()> {
-    let r = &report.result;
-    let usable = r.microtrips.iter().filter(|m| m.usable()).count();
-    writeln!(
-        out,
-        "population: {} trace(s), {} ({:.0} s), {:.3} km; {} micro-trips ({} usable) in {} groups",
-        report.population.len(),
-        min_sec(r.population.duration_s),
-        r.population.duration_s,
-        r.population.distance_m / 1000.0,
-        r.microtrips.len(),
-        usable,
-        r.groups.groups.len()
+    crate::term::print_beside(
+        &text::build(&report, &a.output),
+        crate::output::is_stdout(&a.output),
     )?;
-    writeln!(
-        out,
-        "target: {:.0} s ±{:.0} %; {} {} candidates (seed {}), {} outside the tolerance; method {}{}",
-        r.target_duration_s,
-        r.tolerance * 100.0,
-        r.candidates_generated,
-        match r.method {
-            Method::Markov => "Markov-chain",
-            _ => "micro-trip",
-        },
-        r.seed,
-        r.candidates_rejected,
-        r.method.name(),
-        if r.evaluations > 0 {
-            format!(", then {} moves scored", r.evaluations)
-        } else {
-            String::new()
-        }
-    )?;
-    if let Some(m) = &r.markov {
-        writeln!(
-            out,
-            "markov chain: {} states, {} transitions; idle {:.1} % in the walks vs {:.1} % observed \
-             ({:.1} % stationary), mean speed {:.2} vs {:.2} km/h ({:.2} stationary)",
-            m.states,
-            m.transitions,
-            m.walk_idle_pct,
-            m.observed_idle_pct,
-            m.stationary_idle_pct,
-            m.walk_mean_speed_kmh,
-            m.observed_mean_speed_kmh,
-            m.stationary_mean_speed_kmh
-        )?;
-    }
-    writeln!(
-        out,
-        "chosen: {} s, {:.3} km, score {:.2} % → {}\n",
-        r.chosen.duration_s,
-        r.chosen.distance_m / 1000.0,
-        r.assessment.score,
-        output.display()
-    )?;
-    print_groups(out, &r.groups)?;
-    writeln!(out)?;
-    print_assessment_rows(out, &r.assessment.rows)?;
-    writeln!(out, "{:<24} {:>58.2}\n", "score", r.assessment.score)?;
-    writeln!(
-        out,
-        "{:>4} {:<18} {:>9} {:>9} {:>10} {:>11}  micro-trips",
-        "rank", "candidate", "score_%", "search_%", "duration_s", "distance_km"
-    )?;
-    for c in &r.ranked {
-        let who = match &c.source {
-            Source::Generated { index } => format!("#{index}"),
-            Source::Offered { name } => format!("offered {name}"),
-            _ => "?".into(),
-        };
-        let trips: Vec<String> = c.microtrips.iter().map(|&k| trip_label(r, k)).collect();
-        writeln!(
-            out,
-            "{:>4} {:<18} {:>9.2} {:>9.2} {:>10.1} {:>11.3}  {}",
-            c.rank,
-            who,
-            c.score,
-            c.search_score,
-            c.duration_s,
-            c.distance_m / 1000.0,
-            trips.join(" ")
-        )?;
-    }
-    for n in &r.notes {
-        writeln!(out, "note: {n}")?;
-    }
-    for w in &r.warnings {
-        writeln!(out, "warning: {}", w.message)?;
-    }
     Ok(())
 }
 
@@ -807,52 +444,6 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
     if a.json {
         return crate::output::print_json(&r);
     }
-    let Some(pop) = &r.population else {
-        return print_stats_table(&mut std::io::stdout().lock(), &r.cycles);
-    };
-    let mut out = std::io::stdout().lock();
-    let w = 20;
-    write!(
-        out,
-        "{:<24} {:>12} {:>6}",
-        "parameter", "population", "weight"
-    )?;
-    for s in &r.cycles {
-        let name = short(&s.name, w);
-        write!(out, " {name:>w$}")?;
-    }
-    writeln!(out)?;
-    for (i, p) in Param::ALL.into_iter().enumerate() {
-        let (label, pv) = p.display(pop.value(p));
-        let pv = if p.is_distribution() {
-            "-".into()
-        } else {
-            format!("{pv:.3}")
-        };
-        write!(out, "{label:<24} {pv:>12} {:>6}", weights.get(p))?;
-        for asm in &r.assessments {
-            let row = &asm.rows[i];
-            let (_, cv) = p.display(row.candidate);
-            let cell = if p.is_distribution() {
-                format!("{cv:.2}")
-            } else {
-                format!("{cv:.3} ({:+.1}%)", row.deviation_pct)
-            };
-            write!(out, " {cell:>w$}")?;
-        }
-        writeln!(out)?;
-    }
-    write!(out, "{:<24} {:>12} {:>6}", "score_%", "", "")?;
-    for asm in &r.assessments {
-        write!(out, " {:>w$.2}", asm.score)?;
-    }
-    writeln!(out)?;
-    writeln!(
-        out,
-        "\npopulation: {} trace(s), {:.0} s, {:.3} km; score = Σ weight × |deviation|",
-        r.population_traces,
-        pop.duration_s,
-        pop.distance_m / 1000.0
-    )?;
+    crate::term::print(&text::compare(&r, &weights))?;
     Ok(())
 }

@@ -1,9 +1,6 @@
 //! `drivecycle cycles`: the bundled drive cycles.
 
-use std::io::Write;
-
 use clap::{Args, Subcommand, ValueEnum};
-use drivecycle_cycle::{BUNDLED, KMH_PER_MPS};
 
 #[derive(Subcommand)]
 pub enum Commands {
@@ -35,18 +32,6 @@ enum Format {
     Fastsim,
 }
 
-#[derive(serde::Serialize)]
-struct Row {
-    name: &'static str,
-    samples: usize,
-    step_s: f64,
-    duration_s: f64,
-    distance_km: f64,
-    avg_speed_kmh: f64,
-    max_speed_kmh: f64,
-    source: &'static str,
-}
-
 impl Commands {
     pub fn run(self) -> anyhow::Result<()> {
         let Commands::Cycles(a) = self;
@@ -75,44 +60,11 @@ impl Commands {
             }
             return Ok(());
         }
-        let mut rows = Vec::new();
-        for b in BUNDLED {
-            let c = b.load()?;
-            rows.push(Row {
-                name: b.name,
-                samples: c.len(),
-                step_s: c.time_s[1] - c.time_s[0],
-                duration_s: c.duration_s(),
-                distance_km: c.distance_m() / 1000.0,
-                avg_speed_kmh: c.distance_m() / c.duration_s() * KMH_PER_MPS,
-                max_speed_kmh: c.speed_mps.iter().fold(0.0f64, |m, &v| m.max(v)) * KMH_PER_MPS,
-                source: b.source,
-            });
-        }
+        let rows = drivecycle_pipeline::commands::bundled_cycles()?;
         if a.json {
             return crate::output::print_json(&rows);
         }
-        let mut out = std::io::stdout().lock();
-        writeln!(
-            out,
-            "{:<13} {:>7} {:>6} {:>10} {:>11} {:>8} {:>8}",
-            "name", "samples", "step_s", "duration_s", "distance_km", "avg_kmh", "max_kmh"
-        )?;
-        for r in rows {
-            writeln!(
-                out,
-                "{:<13} {:>7} {:>6} {:>10} {:>11.3} {:>8.2} {:>8.2}",
-                r.name,
-                r.samples,
-                r.step_s,
-                r.duration_s,
-                r.distance_km,
-                r.avg_speed_kmh,
-                r.max_speed_kmh,
-            )?;
-            // The source under its row, wrapped, so the table stays within 80 columns.
-            super::ingest::wrap(&mut out, r.source, "  ")?;
-        }
+        crate::term::print(&drivecycle_pipeline::text::bundled_cycles(&rows))?;
         Ok(())
     }
 }

@@ -1,6 +1,5 @@
 //! `drivecycle ingest`: GPS logs of any format to clean time–speed traces.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
@@ -248,20 +247,12 @@ impl IngestArgs {
     fn finish(&self, summary: &Summary, file_mode: bool) -> anyhow::Result<()> {
         // With the trace on stdout, the summary goes to stderr so as not to mix with it.
         let on_stdout = file_mode && is_stdout(&self.output);
-        let quiet = crate::term::level() == crate::term::Level::Quiet;
-        if self.json && !on_stdout {
-            crate::output::print_json(summary)?;
-        } else if on_stdout && quiet {
-            // --quiet: nothing on stderr.
-        } else if self.json {
-            let mut e = std::io::stderr().lock();
-            serde_json::to_writer_pretty(&mut e, summary)?;
-            writeln!(e)?;
-        } else if on_stdout {
-            print_table(&mut std::io::stderr().lock(), summary)?;
+        let text = if self.json {
+            format!("{}\n", serde_json::to_string_pretty(summary)?)
         } else {
-            print_table(&mut std::io::stdout().lock(), summary)?;
-        }
+            drivecycle_pipeline::text::ingest(summary)
+        };
+        crate::term::print_beside(&text, on_stdout)?;
         let failed = if summary.files_failed > 0 {
             format!(
                 "{} of {} files gave no trace (listed above)",
@@ -357,121 +348,5 @@ impl TraceSink for Spooled {
                 self.state = Err(anyhow::Error::new(e).context("writing a trace sample"));
             }
         }
-    }
-}
-
-/// The label column of the summary; the figures take the other 66 of 80 columns.
-const LABEL_W: usize = 14;
-
-/// The summary as a table that fits 80 columns: a label longer than its column gets a line of
-/// its own above the figures, the output path goes on the line below them, and messages wrap.
-fn print_table(out: &mut impl Write, s: &Summary) -> anyhow::Result<()> {
-    if !s.written.is_empty() {
-        writeln!(
-            out,
-            "{:<LABEL_W$} {:>7} {:>7} {:>4} {:>6} {:>7} {:>7} {:>7} {:>6} {:>6}",
-            "input",
-            "fixes",
-            "dropped",
-            "segs",
-            "splits",
-            "samples",
-            "dist_km",
-            "max_kmh",
-            "filled",
-            "capped"
-        )?;
-    }
-    for w in &s.written {
-        let name = Path::new(&w.input)
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| w.input.clone());
-        let label = if w.part.is_empty() {
-            name
-        } else {
-            format!("{name} {}", w.part)
-        };
-        let label = if label.chars().count() > LABEL_W {
-            wrap(out, &label, "")?;
-            String::new()
-        } else {
-            label
-        };
-        writeln!(
-            out,
-            "{:<LABEL_W$} {:>7} {:>7} {:>4} {:>6} {:>7} {:>7.2} {:>7.1} {:>5.1}% {:>6}",
-            label,
-            w.fixes_read,
-            w.fixes_dropped,
-            w.segments,
-            w.gaps_split,
-            w.samples,
-            w.distance_km,
-            w.max_speed_kmh,
-            100.0 * w.filled_share,
-            w.speeds_capped,
-        )?;
-        wrap(out, &format!("→ {}", w.output), "  ")?;
-        if let (Some(sec), Some(m)) = (w.privacy_removed_s, w.privacy_removed_m) {
-            let line = format!(
-                "privacy: {sec:.0} s and {:.2} km removed at the segments' ends",
-                m / 1000.0
-            );
-            wrap(out, &line, "  ")?;
-        }
-    }
-    for f in &s.skipped_tracks {
-        wrap(out, &format!("skipped: {}", f.error), "")?;
-    }
-    for f in &s.failed {
-        wrap(out, &format!("FAILED: {}", f.error), "")?;
-    }
-    for f in &s.write_failed {
-        wrap(out, &format!("NOT WRITTEN: {}: {}", f.input, f.error), "")?;
-    }
-    writeln!(
-        out,
-        "{} files: {} ok, {} failed; {} traces written",
-        s.files,
-        s.files_ok,
-        s.files_failed,
-        s.written.len()
-    )
-    .context("writing the summary")?;
-    if !s.write_failed.is_empty() {
-        writeln!(out, "{} traces could not be written", s.write_failed.len())?;
-    }
-    Ok(())
-}
-
-/// Writes `text` after `indent` in lines of at most 80 columns: broken at spaces where it can,
-/// inside a word (a long path) where it must; continuation lines are indented two more.
-pub(super) fn wrap(out: &mut impl Write, text: &str, indent: &str) -> std::io::Result<()> {
-    const WIDTH: usize = 80;
-    let mut first = true;
-    let mut rest: Vec<char> = text.chars().collect();
-    loop {
-        let lead = if first {
-            indent.to_string()
-        } else {
-            format!("{indent}  ")
-        };
-        let room = WIDTH.saturating_sub(lead.chars().count()).max(20);
-        if rest.len() <= room {
-            let line: String = rest.iter().collect();
-            return writeln!(out, "{lead}{line}");
-        }
-        let cut = rest
-            .get(..=room)
-            .and_then(|w| w.iter().rposition(|&c| c == ' '))
-            .filter(|&k| k > 0)
-            .unwrap_or(room);
-        let line: String = rest.drain(..cut).collect();
-        writeln!(out, "{lead}{}", line.trim_end())?;
-        while rest.first() == Some(&' ') {
-            rest.remove(0);
-        }
-        first = false;
     }
 }

@@ -3,7 +3,6 @@
 //! it, and write every result and the report into DIR. The job is `drivecycle_pipeline::run`;
 //! this command checks the arguments and the folder, writes the files and prints.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -269,7 +268,11 @@ fn run(a: RunArgs) -> anyhow::Result<()> {
     if a.json {
         return crate::output::print_json(&summary_json(&a.output, &done, &info, charts, t0));
     }
-    print_summary(&a.output, &done, &info, charts, t0)
+    let seconds = t0.elapsed().as_secs_f64();
+    crate::term::print(&drivecycle_pipeline::text::run(
+        &a.output, &done, &info, charts, seconds,
+    ))?;
+    Ok(())
 }
 
 /// `run --json`: the figures of the text summary, in SI-named keys, and the whole simulation
@@ -313,91 +316,4 @@ fn summary_json(
             .map(|i| serde_json::json!({"input": i.path, "error": i.error}))
             .collect::<Vec<_>>(),
     })
-}
-
-/// What a person reads.
-fn print_summary(
-    output: &Path,
-    done: &Done,
-    info: &RunInfo,
-    charts: usize,
-    t0: Instant,
-) -> anyhow::Result<()> {
-    let built = &done.built.result;
-    let cycle = &done.built.cycle;
-    let s = &done.results.summary;
-    let gear = done
-        .results
-        .analysis
-        .recommendation
-        .gear
-        .map_or_else(|| "none".to_string(), |g| g.to_string());
-    let range = |x: Option<f64>| x.map_or_else(|| "–".to_string(), |x| format!("{x:.1}"));
-    let mut o = std::io::stdout().lock();
-    writeln!(
-        o,
-        "population   {} trace(s), {:.2} km, {:.1} min, {} micro-trips in {} groups",
-        done.population.members.len(),
-        built.population.distance_m / 1000.0,
-        built.population.duration_s / 60.0,
-        built.microtrips.len(),
-        built.groups.groups.len()
-    )?;
-    writeln!(
-        o,
-        "cycle        {:.0} s, {:.3} km, avg {:.1} km/h, weighted deviation {:.2} % (best of {})",
-        cycle.duration_s(),
-        cycle.distance_m() / 1000.0,
-        built.chosen.avg_speed_mps * KMH_PER_MPS,
-        built.assessment.score,
-        built.candidates_generated
-    )?;
-    writeln!(
-        o,
-        "vehicle      {} (gear {}, regen {:.0} %)",
-        done.results.vehicle.name,
-        s.gear,
-        s.regen_share * 100.0
-    )?;
-    writeln!(
-        o,
-        "energy       {:.1} Wh/km, {:.3} kWh net, {:.3} kWh regenerated",
-        s.wh_per_km, s.energy.battery_net_kwh, s.energy.regen_kwh
-    )?;
-    writeln!(
-        o,
-        "battery      SoC {:.1} → {:.2} %, max {:.1} A discharge, {:.1} A regen",
-        s.soc_start_pct, s.soc_final_pct, s.max_discharge_current_a, s.max_regen_current_a
-    )?;
-    writeln!(
-        o,
-        "motor        max {:.1} N·m, peak {:.1} kW; recommended gear: {gear}",
-        s.max_torque_nm, s.peak_motor_power_kw
-    )?;
-    writeln!(
-        o,
-        "range        {} km (SoC method), {} km (usable energy)",
-        range(s.range_soc_km),
-        range(s.range_energy_km)
-    )?;
-    for w in &built.warnings {
-        writeln!(o, "warning      {}", w.message)?;
-    }
-    for i in done.ingested.failed() {
-        writeln!(
-            o,
-            "failed       {}: {}",
-            i.path,
-            i.error.as_deref().unwrap_or("")
-        )?;
-    }
-    writeln!(
-        o,
-        "wrote        {} ({} files, {} charts) in {:.2} s",
-        output.join(files::REPORT_HTML).display(),
-        info.files.len(),
-        charts,
-        t0.elapsed().as_secs_f64()
-    )?;
-    Ok(())
 }
