@@ -53,6 +53,7 @@ mod message;
 pub mod pyfmt;
 mod reader;
 pub mod table;
+pub mod text;
 mod types;
 mod writer;
 

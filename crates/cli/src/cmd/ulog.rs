@@ -1,12 +1,12 @@
 //! `drivecycle ulog`: look inside PX4 ULog files, with the output of pyulog's tools
 //! (`ulog_info -v`, `ulog_params`, `ulog_messages`, `ulog2csv`).
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
-use drivecycle_ingest::ulog::{log_level_name, pyfmt, ReadOptions, TopicFilter, Ulog};
+use drivecycle_ingest::ulog::text::{self, ParamChanges};
+use drivecycle_ingest::ulog::{pyfmt, ReadOptions, TopicFilter, Ulog};
 
 #[derive(Subcommand)]
 pub enum Commands {
@@ -191,17 +191,6 @@ pub(crate) fn parse<'a>(
     )?)
 }
 
-fn hms(us: f64) -> String {
-    // pyulog: int(t/1e6), then divmod into h:mm:ss.
-    let s = us / 1e6;
-    let s = if s.is_finite() && s > 0.0 {
-        s as u64
-    } else {
-        0
-    };
-    format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
-}
-
 impl Commands {
     pub fn run(self) -> anyhow::Result<()> {
         let Commands::Ulog { json, cmd } = self;
@@ -222,80 +211,7 @@ fn info(a: &InfoArgs, json: bool) -> anyhow::Result<()> {
     if json {
         return crate::output::print_json(&super::ulog_json::info(&u));
     }
-    let mut o = std::io::stdout().lock();
-    if u.file_corruption {
-        writeln!(o, "Warning: file has data corruption(s)")?;
-    }
-    writeln!(
-        o,
-        "Logging start time: {}, duration: {}",
-        hms(u.start_timestamp_us as f64),
-        hms(u.last_timestamp_us as f64 - u.start_timestamp_us as f64)
-    )?;
-    if u.dropouts.is_empty() {
-        writeln!(o, "No Dropouts")?;
-    } else {
-        let total: u64 = u.dropouts.iter().map(|d| d.duration_ms as u64).sum();
-        let max = u.dropouts.iter().map(|d| d.duration_ms).max().unwrap_or(0);
-        writeln!(
-            o,
-            "Dropouts: count: {}, total duration: {:.1} s, max: {} ms, mean: {} ms",
-            u.dropouts.len(),
-            total as f64 / 1000.0,
-            max,
-            total / u.dropouts.len() as u64
-        )?;
-    }
-    if let Some(v) = u.version_string() {
-        writeln!(o, "SW Version: {v}")?;
-    }
-    writeln!(o, "Info Messages:")?;
-    for (k, (_, v)) in &u.info {
-        if !a.brief || !k.starts_with("perf_") {
-            writeln!(o, " {k}: {}", pyfmt::py_str(v))?;
-        }
-    }
-    if !u.info_multiple.is_empty() {
-        if a.brief {
-            let parts: Vec<String> = u
-                .info_multiple
-                .iter()
-                .map(|(k, (_, v))| format!("[{k}: {}]", v.len()))
-                .collect();
-            writeln!(o, "Info Multiple Messages: {}", parts.join(", "))?;
-        } else {
-            writeln!(o, "Info Multiple Messages:")?;
-            for (k, (_, v)) in &u.info_multiple {
-                writeln!(o, " {k}: {}", pyfmt::py_nested_list(v))?;
-            }
-        }
-    }
-    writeln!(o)?;
-    writeln!(
-        o,
-        "{:<41} {:7}, {:10}",
-        "Name (multi id, message size in bytes)", "number of data points", "total bytes"
-    )?;
-    let mut sets: Vec<_> = u.datasets.iter().collect();
-    // pyulog sorts by name + str(multi_id) as one string.
-    sets.sort_by_cached_key(|d| format!("{}{}", d.name, d.multi_id));
-    for d in sets {
-        let name_id = format!("{} ({}, {})", d.name, d.multi_id, d.layout.size);
-        writeln!(
-            o,
-            " {:<40} {:7} {:10}",
-            name_id,
-            d.len(),
-            d.layout.size * d.len()
-        )?;
-    }
-    if !u.damage.is_empty() {
-        writeln!(o)?;
-        writeln!(o, "Damage (not in pyulog's output):")?;
-        for line in u.damage.summary_lines() {
-            writeln!(o, " {line}")?;
-        }
-    }
+    crate::term::print(&text::info(&u, a.brief))?;
     for w in &u.warnings {
         crate::term::note(&format!("warning: {}: {w}", a.file.display()));
     }
@@ -328,78 +244,32 @@ fn params(a: &ParamsArgs, json: bool) -> anyhow::Result<()> {
     if json {
         return crate::output::print_json(&super::ulog_json::params(&u, params, initial));
     }
-    let d = &a.delimiter;
-    let mut o = std::io::BufWriter::new(std::io::stdout().lock());
-    for (k, v) in params {
-        write!(o, "{k}{d}{}", pyfmt::py_str(v))?;
-        let changes = u.changed_parameters.iter().filter(|c| &c.name == k);
-        if a.timestamps {
-            for c in changes.clone() {
-                write!(o, "{d}{}", pyfmt::py_str(&c.value))?;
-            }
-            write!(o, "\ntimestamp{d}0")?;
-            for c in changes {
-                write!(o, "{d}{}", c.timestamp_us)?;
-            }
-        } else if !initial {
-            for c in changes {
-                write!(o, "{d}{}", pyfmt::py_str(&c.value))?;
-            }
-        }
-        writeln!(o)?;
-    }
-    o.flush()?;
+    let changes = if a.timestamps {
+        ParamChanges::Timestamps
+    } else if initial {
+        ParamChanges::Initial
+    } else {
+        ParamChanges::Values
+    };
+    crate::term::print(&text::params(&u, params, changes, &a.delimiter))?;
     Ok(())
 }
 
 fn messages(path: &Path, json: bool) -> anyhow::Result<()> {
     let data = read(path)?;
     let u = parse(&data, path, TopicFilter::only(["event"]))?;
-    let px4 = matches!(u.info.get("sys_name"), Some((_, v)) if v.as_str() == Some("PX4"));
-    let mut list: Vec<(u64, &str, String)> = Vec::new();
-    if px4 {
-        // Events first, then the strings: the stable sort keeps that order at equal times,
-        // as pyulog's does.
-        match drivecycle_ingest::ulog::px4_events(&u) {
-            Ok(events) => list.extend(
-                events
-                    .into_iter()
-                    .map(|e| (e.timestamp_us, e.level, e.message)),
-            ),
-            Err(e) => crate::term::note(&format!(
-                "warning: {}: PX4 events not decoded: {e}",
-                path.display()
-            )),
-        }
+    let (list, failed) = text::messages(&u);
+    if let Some(e) = failed {
+        crate::term::note(&format!(
+            "warning: {}: PX4 events not decoded: {e}",
+            path.display()
+        ));
     }
-    for m in &u.logged_messages {
-        // PX4 also logs each event as a string with a trailing tab; pyulog drops those
-        // copies on PX4 logs.
-        if px4 && m.text.ends_with('\t') {
-            continue;
-        }
-        list.push((m.timestamp_us, log_level_name(m.level), m.text.clone()));
-    }
-    list.sort_by_key(|m| m.0);
     if json {
         let origin = path.display().to_string();
         return crate::output::print_json(&super::ulog_json::messages(&origin, &list));
     }
-    let mut o = std::io::BufWriter::new(std::io::stdout().lock());
-    for (t, level, text) in list {
-        // pyulog: int(t / 1000) ms, then h:mm:ss.mmm.
-        let total_ms = (t as f64 / 1000.0) as u64;
-        let s = total_ms / 1000;
-        writeln!(
-            o,
-            "{}:{:02}:{:02}.{:03} {level}: {text}",
-            s / 3600,
-            s / 60 % 60,
-            s % 60,
-            total_ms % 1000
-        )?;
-    }
-    o.flush()?;
+    crate::term::print(&text::message_lines(&list))?;
     Ok(())
 }
 

@@ -1,6 +1,7 @@
 //! `drivecycle ulog … --json`: what the pyulog-style texts say, as JSON (numbers as numbers,
 //! times in µs of the log clock as the keys say).
 
+use drivecycle_ingest::ulog::text::TextMessage;
 use drivecycle_ingest::ulog::{InfoValue, Ulog, Value};
 use serde_json::{json, Map, Value as Json};
 
@@ -105,10 +106,10 @@ pub fn params(
 }
 
 /// `ulog messages --json`: one object per message, in time order.
-pub fn messages(origin: &str, list: &[(u64, &str, String)]) -> Json {
+pub fn messages(origin: &str, list: &[TextMessage]) -> Json {
     let m: Vec<Json> = list
         .iter()
-        .map(|(t, level, text)| json!({"timestamp_us": t, "level": level, "text": text}))
+        .map(|m| json!({"timestamp_us": m.timestamp_us, "level": m.level, "text": m.text}))
         .collect();
     json!({"log": origin, "messages": m})
 }
