@@ -48,6 +48,8 @@ mod error;
 #[cfg(feature = "px4-events")]
 mod events;
 mod format;
+#[cfg(feature = "json")]
+pub mod json;
 mod log;
 mod message;
 pub mod pyfmt;

@@ -8,6 +8,5 @@ pub mod report;
 pub mod run;
 pub mod sim;
 pub mod ulog;
-pub mod ulog_json;
 pub mod ulog_table;
 pub mod vehicle;

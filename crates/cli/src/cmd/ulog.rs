@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
-use drivecycle_ingest::ulog::text::{self, ParamChanges};
-use drivecycle_ingest::ulog::{pyfmt, ReadOptions, TopicFilter, Ulog};
+use drivecycle_ulog::text::{self, ParamChanges};
+use drivecycle_ulog::{pyfmt, ReadOptions, TopicFilter, Ulog};
 
 #[derive(Subcommand)]
 pub enum Commands {
@@ -209,7 +209,7 @@ fn info(a: &InfoArgs, json: bool) -> anyhow::Result<()> {
     let data = read(&a.file)?;
     let u = parse(&data, &a.file, TopicFilter::All)?;
     if json {
-        return crate::output::print_json(&super::ulog_json::info(&u));
+        return crate::output::print_json(&drivecycle_ulog::json::info(&u));
     }
     crate::term::print(&text::info(&u, a.brief))?;
     for w in &u.warnings {
@@ -236,13 +236,13 @@ fn params(a: &ParamsArgs, json: bool) -> anyhow::Result<()> {
                 DefaultKind::System => 0,
                 DefaultKind::CurrentSetup => 1,
             };
-            static EMPTY: std::collections::BTreeMap<String, drivecycle_ingest::ulog::InfoValue> =
+            static EMPTY: std::collections::BTreeMap<String, drivecycle_ulog::InfoValue> =
                 std::collections::BTreeMap::new();
             u.default_parameters.get(&bit).unwrap_or(&EMPTY)
         }
     };
     if json {
-        return crate::output::print_json(&super::ulog_json::params(&u, params, initial));
+        return crate::output::print_json(&drivecycle_ulog::json::params(&u, params, initial));
     }
     let changes = if a.timestamps {
         ParamChanges::Timestamps
@@ -267,7 +267,7 @@ fn messages(path: &Path, json: bool) -> anyhow::Result<()> {
     }
     if json {
         let origin = path.display().to_string();
-        return crate::output::print_json(&super::ulog_json::messages(&origin, &list));
+        return crate::output::print_json(&drivecycle_ulog::json::messages(&origin, &list));
     }
     crate::term::print(&text::message_lines(&list))?;
     Ok(())

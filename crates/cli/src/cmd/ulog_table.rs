@@ -7,10 +7,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::bail;
 use clap::{Args, ValueEnum};
-use drivecycle_ingest::ulog::table::{
-    self, Cell, Column, ColumnInfo, ColumnKind, Grid, MethodChoice,
-};
-use drivecycle_ingest::ulog::{pyfmt, TopicFilter};
+use drivecycle_ulog::table::{self, Cell, Column, ColumnInfo, ColumnKind, Grid, MethodChoice};
+use drivecycle_ulog::{pyfmt, TopicFilter};
 
 #[derive(Args)]
 pub struct TableArgs {

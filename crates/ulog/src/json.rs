@@ -1,8 +1,8 @@
-//! `drivecycle ulog … --json`: what the pyulog-style texts say, as JSON (numbers as numbers,
-//! times in µs of the log clock as the keys say).
+//! What the pyulog-style texts of [`crate::text`] say, as JSON (numbers as numbers, times in µs
+//! of the log clock as the keys say): `drivecycle ulog … --json`.
 
-use drivecycle_ingest::ulog::text::TextMessage;
-use drivecycle_ingest::ulog::{InfoValue, Ulog, Value};
+use crate::text::TextMessage;
+use crate::{InfoValue, Ulog, Value};
 use serde_json::{json, Map, Value as Json};
 
 /// A logged value: integers as integers, floats as numbers (NaN and infinities as null),
