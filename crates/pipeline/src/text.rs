@@ -1,6 +1,7 @@
-//! What the commands built on this crate print: `stats`, `microtrips`, `build`, `compare`,
-//! `ingest` and `run`, each typed result as the text a person reads. Tables keep within 80
-//! columns where they can (names shortened, long labels and messages on lines of their own).
+//! What the commands built on this crate print: `cycles`, `stats`, `microtrips`, `build`,
+//! `compare`, `ingest` and `run`, each typed result as the text a person reads (and `run`'s
+//! `--json`, which gathers figures from several results). Tables keep within 80 columns where
+//! they can (names shortened, long labels and messages on lines of their own).
 
 use std::fmt::{self, Write};
 use std::path::Path;
@@ -487,6 +488,49 @@ fn build_lines(out: &mut String, report: &BuildReport, output: &Path) -> fmt::Re
         writeln!(out, "warning: {}", w.message)?;
     }
     Ok(())
+}
+
+/// `run --json`: the figures of [`run`]'s text in SI-named keys, and the whole simulation
+/// summary.
+pub fn run_json(
+    output: &Path,
+    done: &Done,
+    info: &RunInfo,
+    charts: usize,
+    seconds: f64,
+) -> serde_json::Value {
+    let built = &done.built.result;
+    let cycle = &done.built.cycle;
+    serde_json::json!({
+        "output": output.display().to_string(),
+        "report": output.join(files::REPORT_HTML).display().to_string(),
+        "files": info.files.len(),
+        "charts": charts,
+        "seconds": seconds,
+        "population": {
+            "traces": done.population.members.len(),
+            "distance_m": built.population.distance_m,
+            "duration_s": built.population.duration_s,
+            "microtrips": built.microtrips.len(),
+            "groups": built.groups.groups.len(),
+        },
+        "cycle": {
+            "duration_s": cycle.duration_s(),
+            "distance_m": cycle.distance_m(),
+            "avg_speed_kmh": built.chosen.avg_speed_mps * KMH_PER_MPS,
+            "deviation_pct": built.assessment.score,
+            "candidates": built.candidates_generated,
+        },
+        "vehicle": done.results.vehicle.name,
+        "recommended_gear": done.results.analysis.recommendation.gear,
+        "simulation": done.results.summary,
+        "warnings": built.warnings.iter().map(|w| w.message.clone()).collect::<Vec<_>>(),
+        "failed": done
+            .ingested
+            .failed()
+            .map(|i| serde_json::json!({"input": i.path, "error": i.error}))
+            .collect::<Vec<_>>(),
+    })
 }
 
 /// The label column of the summary; the figures take the other 66 of 80 columns.

@@ -9,10 +9,9 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use clap::{Args, Subcommand};
-use drivecycle_cycle::KMH_PER_MPS;
 use drivecycle_pipeline::folder::{self, OutFile};
 use drivecycle_pipeline::results::RunInfo;
-use drivecycle_pipeline::{checks, files, Done, Job, Progress, RunOptions};
+use drivecycle_pipeline::{checks, files, text, Job, Progress, RunOptions};
 use indicatif::ProgressBar;
 
 use crate::cmd::cycle::MethodArg;
@@ -266,54 +265,11 @@ fn run(a: RunArgs) -> anyhow::Result<()> {
     staging.swap_into(&dest, &|rel: &Path| !previous.contains(rel))?;
     progress.done(&format!("report: {charts} charts"));
     if a.json {
-        return crate::output::print_json(&summary_json(&a.output, &done, &info, charts, t0));
+        let seconds = t0.elapsed().as_secs_f64();
+        let json = text::run_json(&a.output, &done, &info, charts, seconds);
+        return crate::output::print_json(&json);
     }
     let seconds = t0.elapsed().as_secs_f64();
-    crate::term::print(&drivecycle_pipeline::text::run(
-        &a.output, &done, &info, charts, seconds,
-    ))?;
+    crate::term::print(&text::run(&a.output, &done, &info, charts, seconds))?;
     Ok(())
-}
-
-/// `run --json`: the figures of the text summary, in SI-named keys, and the whole simulation
-/// summary.
-fn summary_json(
-    output: &Path,
-    done: &Done,
-    info: &RunInfo,
-    charts: usize,
-    t0: Instant,
-) -> serde_json::Value {
-    let built = &done.built.result;
-    let cycle = &done.built.cycle;
-    serde_json::json!({
-        "output": output.display().to_string(),
-        "report": output.join(files::REPORT_HTML).display().to_string(),
-        "files": info.files.len(),
-        "charts": charts,
-        "seconds": t0.elapsed().as_secs_f64(),
-        "population": {
-            "traces": done.population.members.len(),
-            "distance_m": built.population.distance_m,
-            "duration_s": built.population.duration_s,
-            "microtrips": built.microtrips.len(),
-            "groups": built.groups.groups.len(),
-        },
-        "cycle": {
-            "duration_s": cycle.duration_s(),
-            "distance_m": cycle.distance_m(),
-            "avg_speed_kmh": built.chosen.avg_speed_mps * KMH_PER_MPS,
-            "deviation_pct": built.assessment.score,
-            "candidates": built.candidates_generated,
-        },
-        "vehicle": done.results.vehicle.name,
-        "recommended_gear": done.results.analysis.recommendation.gear,
-        "simulation": done.results.summary,
-        "warnings": built.warnings.iter().map(|w| w.message.clone()).collect::<Vec<_>>(),
-        "failed": done
-            .ingested
-            .failed()
-            .map(|i| serde_json::json!({"input": i.path, "error": i.error}))
-            .collect::<Vec<_>>(),
-    })
 }
