@@ -303,6 +303,17 @@ fn array_suffix(name: &str) -> Option<(&str, usize)> {
     Some((&inner[..open], idx))
 }
 
+/// The file `ulog2csv` writes a dataset of the log file `log_file` (its name, no folder) to:
+/// `<log stem>_<topic>_<multi_id>.csv`, a `/` in the topic as `_`.
+pub fn csv_file_name(log_file: &str, d: &Dataset<'_>) -> String {
+    let stem = if log_file.to_lowercase().ends_with(".ulg") {
+        log_file.get(..log_file.len() - 4).unwrap_or(log_file)
+    } else {
+        log_file
+    };
+    format!("{stem}_{}_{}.csv", d.name.replace('/', "_"), d.multi_id)
+}
+
 /// The columns pyulog's `ulog2csv` writes for a dataset: fields in log order without
 /// `_padding…`, `char` arrays joined into one text column, `timestamp` first.
 pub fn csv_columns(d: &Dataset<'_>) -> Vec<String> {
