@@ -98,6 +98,28 @@ pub struct UlogMcapSummary {
     pub damage: Vec<String>,
 }
 
+impl UlogMcapSummary {
+    /// A line of what went from the log `from` into the MCAP file `to` in `seconds`.
+    pub fn describe(&self, from: &std::path::Path, to: &std::path::Path, seconds: f64) -> String {
+        format!(
+            "{} → {}: {} topic channels, {} samples, {} log messages ({} tagged), {} GPS fixes, \
+             {} parameter changes, {} dropouts, {} metadata records; {:.1} MB read in {:.2} s",
+            from.display(),
+            to.display(),
+            self.topic_channels,
+            self.samples,
+            self.log_messages,
+            self.tagged_messages,
+            self.location_fixes,
+            self.parameter_changes,
+            self.dropouts,
+            self.metadata_records,
+            self.bytes_read as f64 / 1e6,
+            seconds
+        )
+    }
+}
+
 /// The MCAP topic of a ULog topic instance.
 pub fn mcap_topic(name: &str, multi_id: u8) -> String {
     if multi_id == 0 {

@@ -281,20 +281,14 @@ fn csv(a: &CsvArgs, json: bool) -> anyhow::Result<()> {
     crate::output::guard([a.file.as_path()], [])?;
     let data = read(&a.file)?;
     let u = parse(&data, &a.file, filter)?;
-    let base = a
+    let log_file = a
         .file
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let prefix = if base.to_lowercase().ends_with(".ulg") {
-        base[..base.len() - 4].to_string()
-    } else {
-        base
-    };
     let mut written = Vec::new();
     for d in &u.datasets {
-        let name = format!("{prefix}_{}_{}.csv", d.name.replace('/', "_"), d.multi_id);
-        let path = a.output.join(&name);
+        let path = a.output.join(pyfmt::csv_file_name(&log_file, d));
         if !json {
             println!("Writing {} ({} data points)", path.display(), d.len());
         }
@@ -369,21 +363,7 @@ fn mcap(a: &McapArgs, json: bool) -> anyhow::Result<()> {
     for line in &s.damage {
         crate::term::note(&format!("warning: {}: {line}", a.file.display()));
     }
-    crate::term::note(&format!(
-        "{} → {}: {} topic channels, {} samples, {} log messages ({} tagged), {} GPS fixes, \
-{} parameter changes, {} dropouts, {} metadata records; {:.1} MB read in {:.2} s",
-        a.file.display(),
-        a.output.display(),
-        s.topic_channels,
-        s.samples,
-        s.log_messages,
-        s.tagged_messages,
-        s.location_fixes,
-        s.parameter_changes,
-        s.dropouts,
-        s.metadata_records,
-        s.bytes_read as f64 / 1e6,
-        start.elapsed().as_secs_f64()
-    ));
+    let seconds = start.elapsed().as_secs_f64();
+    crate::term::note(&s.describe(&a.file, &a.output, seconds));
     Ok(())
 }
