@@ -31,6 +31,7 @@ pub mod report;
 pub mod results;
 pub mod stages;
 pub mod text;
+pub mod ulog_table;
 
 use std::path::{Path, PathBuf};
 

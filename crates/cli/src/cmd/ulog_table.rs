@@ -7,8 +7,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::bail;
 use clap::{Args, ValueEnum};
-use drivecycle_ulog::table::{self, Cell, Column, ColumnInfo, ColumnKind, Grid, MethodChoice};
-use drivecycle_ulog::{pyfmt, TopicFilter};
+use drivecycle_pipeline::ulog_table::{parquet_bytes, sidecar_path, write_csv, Sidecar};
+use drivecycle_ulog::table::{self, Column, Grid, MethodChoice};
+use drivecycle_ulog::TopicFilter;
 
 #[derive(Args)]
 pub struct TableArgs {
@@ -66,48 +67,6 @@ enum TableFormat {
     Csv,
     /// Parquet, nulls for gaps.
     Parquet,
-}
-
-/// What `<OUT stem>.columns.json` says of one column.
-#[derive(serde::Serialize)]
-struct ColumnJson {
-    name: String,
-    topic: String,
-    multi_id: u8,
-    field: String,
-    #[serde(rename = "type")]
-    ty: &'static str,
-    method: &'static str,
-    max_age_s: f64,
-    samples: usize,
-    median_interval_s: Option<f64>,
-}
-
-impl From<&ColumnInfo> for ColumnJson {
-    fn from(c: &ColumnInfo) -> Self {
-        ColumnJson {
-            name: c.name.clone(),
-            topic: c.topic.clone(),
-            multi_id: c.multi_id,
-            field: c.field.clone(),
-            ty: c.type_name,
-            method: c.method.as_str(),
-            max_age_s: c.max_age_s,
-            samples: c.samples,
-            median_interval_s: c.median_interval_s,
-        }
-    }
-}
-
-#[derive(serde::Serialize)]
-struct Sidecar {
-    log: String,
-    rate_hz: f64,
-    start_timestamp_us: u64,
-    rows: u64,
-    time_columns: [&'static str; 2],
-    gaps: &'static str,
-    columns: Vec<ColumnJson>,
 }
 
 /// `--start`/`--end` as µs of the log clock.
@@ -188,15 +147,7 @@ pub fn run(a: &TableArgs, json: bool) -> anyhow::Result<()> {
         log_us(a.end, "end")?,
         &origin,
     )?;
-    let sidecar = Sidecar {
-        log: origin.clone(),
-        rate_hz: a.rate,
-        start_timestamp_us: grid.start_us,
-        rows: grid.rows,
-        time_columns: ["timestamp_us", "time_s"],
-        gaps: "an empty cell (CSV) or null (Parquet): no sample within the column's max age",
-        columns: infos.iter().map(ColumnJson::from).collect(),
-    };
+    let sidecar = Sidecar::new(origin.clone(), a.rate, &grid, &infos);
     write_outputs(
         a,
         parquet,
@@ -206,14 +157,9 @@ pub fn run(a: &TableArgs, json: bool) -> anyhow::Result<()> {
         sidecar_path.as_deref(),
     )?;
     if sidecar_path.is_none() && crate::term::level() > crate::term::Level::Quiet {
-        let mut e = std::io::stderr().lock();
-        for c in &sidecar.columns {
-            let m = match c.method {
-                "linear" => "linear",
-                _ => "hold-last",
-            };
-            writeln!(e, "{}: {m}, max age {} s", c.name, c.max_age_s)?;
-        }
+        std::io::stderr()
+            .lock()
+            .write_all(sidecar.methods_text().as_bytes())?;
     }
     for line in u.damage.summary_lines() {
         crate::term::note(&format!("warning: {origin}: {line}"));
@@ -269,92 +215,4 @@ fn write_outputs(
         }
         None => crate::output::write_file(&a.output, fill),
     }
-}
-
-/// `out/table.csv` → `out/table.columns.json`.
-fn sidecar_path(out: &Path) -> PathBuf {
-    let stem = out
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    out.with_file_name(format!("{stem}.columns.json"))
-}
-
-fn write_csv(cols: &mut [Column<'_, '_>], grid: &Grid, w: &mut dyn Write) -> anyhow::Result<()> {
-    let mut out = csv::Writer::from_writer(w);
-    let mut record: Vec<String> = vec!["timestamp_us".into(), "time_s".into()];
-    record.extend(cols.iter().map(|c| c.name().to_string()));
-    out.write_record(&record)?;
-    for k in 0..grid.rows {
-        let t = grid.time_us(k);
-        record.clear();
-        record.push(t.to_string());
-        record.push(pyfmt::py_float(grid.time_s(k)));
-        for c in cols.iter_mut() {
-            record.push(c.at(t).csv());
-        }
-        out.write_record(&record)?;
-    }
-    out.flush()?;
-    Ok(())
-}
-
-#[cfg(feature = "parquet")]
-fn parquet_bytes(cols: &mut [Column<'_, '_>], grid: &Grid) -> anyhow::Result<Vec<u8>> {
-    use drivecycle_trace::{Table, TableColumn};
-    let n = usize::try_from(grid.rows)?;
-    let mut ts = Vec::with_capacity(n);
-    let mut time = Vec::with_capacity(n);
-    let mut values: Vec<TableColumn> = cols
-        .iter()
-        .map(|c| match c.kind() {
-            ColumnKind::Text => TableColumn::Str(Vec::with_capacity(n)),
-            ColumnKind::Integer => TableColumn::I64(Vec::with_capacity(n)),
-            _ => TableColumn::F64(Vec::with_capacity(n)),
-        })
-        .collect();
-    for k in 0..grid.rows {
-        let t = grid.time_us(k);
-        ts.push(i64::try_from(t).ok());
-        time.push(Some(grid.time_s(k)));
-        for (c, v) in cols.iter_mut().zip(values.iter_mut()) {
-            let cell = c.at(t);
-            match v {
-                TableColumn::Str(v) => v.push(match cell {
-                    Cell::Text(s) => Some(s),
-                    _ => None,
-                }),
-                TableColumn::I64(v) => v.push(match cell {
-                    Cell::Sample(x) => match x.as_i128().map(i64::try_from) {
-                        Some(Ok(i)) => Some(i),
-                        _ => bail!(
-                            "`{}`: the value {} does not fit a Parquet int64",
-                            c.name(),
-                            pyfmt::np_value(x)
-                        ),
-                    },
-                    _ => None,
-                }),
-                TableColumn::F64(v) => v.push(match cell {
-                    Cell::Sample(x) => Some(x.as_f64()),
-                    Cell::Interpolated(x) => Some(x),
-                    _ => None,
-                }),
-                TableColumn::Bool(_) => {}
-            }
-        }
-    }
-    let mut t = Table::default();
-    t.columns
-        .push(("timestamp_us".into(), TableColumn::I64(ts)));
-    t.columns.push(("time_s".into(), TableColumn::F64(time)));
-    for (c, v) in cols.iter().zip(values) {
-        t.columns.push((c.name().to_string(), v));
-    }
-    Ok(t.write_parquet(Vec::new())?)
-}
-
-#[cfg(not(feature = "parquet"))]
-fn parquet_bytes(_: &mut [Column<'_, '_>], _: &Grid) -> anyhow::Result<Vec<u8>> {
-    bail!("this drivecycle was built without Parquet support (cargo feature `parquet`)")
 }

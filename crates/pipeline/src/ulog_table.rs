@@ -1,0 +1,178 @@
+//! `ulog table`'s files: the table `drivecycle_ulog::table` samples, as CSV or Parquet bytes,
+//! and the `<OUT stem>.columns.json` sidecar that says what each column is.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use drivecycle_ingest::ulog::pyfmt;
+#[cfg(feature = "parquet")]
+use drivecycle_ingest::ulog::table::{Cell, ColumnKind};
+use drivecycle_ingest::ulog::table::{Column, ColumnInfo, Grid};
+
+/// What `<OUT stem>.columns.json` says of one column.
+#[derive(serde::Serialize)]
+pub struct ColumnJson {
+    pub name: String,
+    pub topic: String,
+    pub multi_id: u8,
+    pub field: String,
+    #[serde(rename = "type")]
+    pub ty: &'static str,
+    /// `linear` or `hold`.
+    pub method: &'static str,
+    pub max_age_s: f64,
+    pub samples: usize,
+    pub median_interval_s: Option<f64>,
+}
+
+impl From<&ColumnInfo> for ColumnJson {
+    fn from(c: &ColumnInfo) -> Self {
+        ColumnJson {
+            name: c.name.clone(),
+            topic: c.topic.clone(),
+            multi_id: c.multi_id,
+            field: c.field.clone(),
+            ty: c.type_name,
+            method: c.method.as_str(),
+            max_age_s: c.max_age_s,
+            samples: c.samples,
+            median_interval_s: c.median_interval_s,
+        }
+    }
+}
+
+/// `<OUT stem>.columns.json`: the table's time base and what each column is.
+#[derive(serde::Serialize)]
+pub struct Sidecar {
+    pub log: String,
+    pub rate_hz: f64,
+    pub start_timestamp_us: u64,
+    pub rows: u64,
+    pub time_columns: [&'static str; 2],
+    pub gaps: &'static str,
+    pub columns: Vec<ColumnJson>,
+}
+
+impl Sidecar {
+    /// The sidecar of the table of the log `log` on `grid` at `rate_hz`, its columns `infos`.
+    pub fn new(log: String, rate_hz: f64, grid: &Grid, infos: &[ColumnInfo]) -> Sidecar {
+        Sidecar {
+            log,
+            rate_hz,
+            start_timestamp_us: grid.start_us,
+            rows: grid.rows,
+            time_columns: ["timestamp_us", "time_s"],
+            gaps: "an empty cell (CSV) or null (Parquet): no sample within the column's max age",
+            columns: infos.iter().map(ColumnJson::from).collect(),
+        }
+    }
+
+    /// Each column's method and max age, a line each (what the sidecar says, for a table
+    /// that has none: on stdout).
+    pub fn methods_text(&self) -> String {
+        let mut s = String::new();
+        for c in &self.columns {
+            let m = match c.method {
+                "linear" => "linear",
+                _ => "hold-last",
+            };
+            s.push_str(&format!("{}: {m}, max age {} s\n", c.name, c.max_age_s));
+        }
+        s
+    }
+}
+
+/// `out/table.csv` → `out/table.columns.json`.
+pub fn sidecar_path(out: &Path) -> PathBuf {
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    out.with_file_name(format!("{stem}.columns.json"))
+}
+
+/// The table as CSV: `timestamp_us`, `time_s`, then the columns; an empty cell for a gap.
+pub fn write_csv(
+    cols: &mut [Column<'_, '_>],
+    grid: &Grid,
+    w: &mut dyn Write,
+) -> anyhow::Result<()> {
+    let mut out = csv::Writer::from_writer(w);
+    let mut record: Vec<String> = vec!["timestamp_us".into(), "time_s".into()];
+    record.extend(cols.iter().map(|c| c.name().to_string()));
+    out.write_record(&record)?;
+    for k in 0..grid.rows {
+        let t = grid.time_us(k);
+        record.clear();
+        record.push(t.to_string());
+        record.push(pyfmt::py_float(grid.time_s(k)));
+        for c in cols.iter_mut() {
+            record.push(c.at(t).csv());
+        }
+        out.write_record(&record)?;
+    }
+    out.flush()?;
+    Ok(())
+}
+
+/// The table as Parquet: the CSV's columns, integers as int64, nulls for gaps.
+#[cfg(feature = "parquet")]
+pub fn parquet_bytes(cols: &mut [Column<'_, '_>], grid: &Grid) -> anyhow::Result<Vec<u8>> {
+    use drivecycle_trace::{Table, TableColumn};
+    let n = usize::try_from(grid.rows)?;
+    let mut ts = Vec::with_capacity(n);
+    let mut time = Vec::with_capacity(n);
+    let mut values: Vec<TableColumn> = cols
+        .iter()
+        .map(|c| match c.kind() {
+            ColumnKind::Text => TableColumn::Str(Vec::with_capacity(n)),
+            ColumnKind::Integer => TableColumn::I64(Vec::with_capacity(n)),
+            _ => TableColumn::F64(Vec::with_capacity(n)),
+        })
+        .collect();
+    for k in 0..grid.rows {
+        let t = grid.time_us(k);
+        ts.push(i64::try_from(t).ok());
+        time.push(Some(grid.time_s(k)));
+        for (c, v) in cols.iter_mut().zip(values.iter_mut()) {
+            let cell = c.at(t);
+            match v {
+                TableColumn::Str(v) => v.push(match cell {
+                    Cell::Text(s) => Some(s),
+                    _ => None,
+                }),
+                TableColumn::I64(v) => v.push(match cell {
+                    Cell::Sample(x) => match x.as_i128().map(i64::try_from) {
+                        Some(Ok(i)) => Some(i),
+                        _ => anyhow::bail!(
+                            "`{}`: the value {} does not fit a Parquet int64",
+                            c.name(),
+                            pyfmt::np_value(x)
+                        ),
+                    },
+                    _ => None,
+                }),
+                TableColumn::F64(v) => v.push(match cell {
+                    Cell::Sample(x) => Some(x.as_f64()),
+                    Cell::Interpolated(x) => Some(x),
+                    _ => None,
+                }),
+                TableColumn::Bool(_) => {}
+            }
+        }
+    }
+    let mut t = Table::default();
+    t.columns
+        .push(("timestamp_us".into(), TableColumn::I64(ts)));
+    t.columns.push(("time_s".into(), TableColumn::F64(time)));
+    for (c, v) in cols.iter().zip(values) {
+        t.columns.push((c.name().to_string(), v));
+    }
+    Ok(t.write_parquet(Vec::new())?)
+}
+
+/// Built without Parquet: an error that says so.
+#[cfg(not(feature = "parquet"))]
+pub fn parquet_bytes(_: &mut [Column<'_, '_>], _: &Grid) -> anyhow::Result<Vec<u8>> {
+    anyhow::bail!("this drivecycle was built without Parquet support (cargo feature `parquet`)")
+}
