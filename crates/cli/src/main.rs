@@ -3,7 +3,6 @@
 mod cmd;
 mod exit;
 mod output;
-mod parquet;
 mod term;
 
 use std::process::ExitCode;

@@ -358,7 +358,7 @@ impl IngestJob {
         let reports = if self.table {
             Some(FileBytes {
                 path: self.options.output.join(REPORTS_FILE),
-                bytes: records_parquet(&rows)?,
+                bytes: crate::parquet::records_bytes(&rows)?,
             })
         } else {
             None
@@ -541,33 +541,9 @@ fn trace_bytes(t: &Trace, format: TraceFormat, path: &Path) -> anyhow::Result<Ve
                 .with_context(|| format!("writing {}", path.display()))?;
             Ok(bytes)
         }
-        TraceFormat::Parquet => trace_parquet(t),
+        TraceFormat::Parquet => crate::parquet::trace_bytes(t),
         TraceFormat::Mcap => Ok(drivecycle_ingest::trace_to_mcap(t)?),
     }
-}
-
-#[cfg(feature = "parquet")]
-fn trace_parquet(t: &Trace) -> anyhow::Result<Vec<u8>> {
-    Ok(t.write_parquet(Vec::new())?)
-}
-
-#[cfg(feature = "parquet")]
-fn records_parquet<T: Serialize>(records: &[T]) -> anyhow::Result<Vec<u8>> {
-    Ok(drivecycle_trace::Table::from_records(records)?.write_parquet(Vec::new())?)
-}
-
-#[cfg(not(feature = "parquet"))]
-const NO_PARQUET: &str =
-    "this drivecycle was built without Parquet support (cargo feature `parquet`)";
-
-#[cfg(not(feature = "parquet"))]
-fn trace_parquet(_: &Trace) -> anyhow::Result<Vec<u8>> {
-    anyhow::bail!(NO_PARQUET)
-}
-
-#[cfg(not(feature = "parquet"))]
-fn records_parquet<T: Serialize>(_: &[T]) -> anyhow::Result<Vec<u8>> {
-    anyhow::bail!(NO_PARQUET)
 }
 
 /// A trace's `*.report.json`: the cleaner's report (of the trace before privacy), and what

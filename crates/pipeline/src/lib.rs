@@ -27,6 +27,7 @@ pub mod files;
 pub mod folder;
 pub mod ingest_job;
 pub mod mcap;
+pub mod parquet;
 pub mod report;
 pub mod results;
 pub mod stages;

@@ -174,5 +174,5 @@ pub fn parquet_bytes(cols: &mut [Column<'_, '_>], grid: &Grid) -> anyhow::Result
 /// Built without Parquet: an error that says so.
 #[cfg(not(feature = "parquet"))]
 pub fn parquet_bytes(_: &mut [Column<'_, '_>], _: &Grid) -> anyhow::Result<Vec<u8>> {
-    anyhow::bail!("this drivecycle was built without Parquet support (cargo feature `parquet`)")
+    anyhow::bail!(crate::parquet::MISSING)
 }

@@ -347,8 +347,8 @@ fn write_table_or_json<T: serde::Serialize>(
 ) -> anyhow::Result<()> {
     let inputs: Vec<&std::path::Path> = inputs.iter().map(std::path::Path::new).collect();
     crate::output::guard(inputs.iter().copied(), [path])?;
-    if crate::parquet::wants_parquet(path) {
-        let bytes = crate::parquet::records_bytes(rows)?;
+    if drivecycle_trace::is_parquet_path(path) {
+        let bytes = drivecycle_pipeline::parquet::records_bytes(rows)?;
         crate::output::write_bytes(path, &bytes)
     } else {
         crate::output::write_json(path, json)

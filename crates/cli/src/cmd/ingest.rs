@@ -206,7 +206,7 @@ impl IngestArgs {
             Some(OutFormat::Csv) => TraceFormat::Csv,
             Some(OutFormat::Parquet) => TraceFormat::Parquet,
             Some(OutFormat::Mcap) => TraceFormat::Mcap,
-            None if crate::parquet::wants_parquet(&self.output) => TraceFormat::Parquet,
+            None if drivecycle_trace::is_parquet_path(&self.output) => TraceFormat::Parquet,
             None => TraceFormat::Csv,
         }
     }

@@ -279,9 +279,9 @@ fn run_sim(a: SimArgs) -> anyhow::Result<()> {
     if let Some(p) = &a.out {
         if crate::output::wants_mcap(p) {
             write_bytes(p, &drivecycle_pipeline::mcap::steps_bytes(&r.steps)?)?;
-        } else if crate::parquet::wants_parquet(p) {
+        } else if drivecycle_trace::is_parquet_path(p) {
             // The CSV's columns, values unrounded, units as field metadata.
-            let bytes = crate::parquet::records_bytes(&r.steps)?;
+            let bytes = drivecycle_pipeline::parquet::records_bytes(&r.steps)?;
             write_bytes(p, &bytes)?;
         } else {
             write_file(p, |w| Ok(drivecycle_sim::csv::write_steps(w, &r.steps)?))?;

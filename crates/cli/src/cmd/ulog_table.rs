@@ -95,7 +95,7 @@ pub fn run(a: &TableArgs, json: bool) -> anyhow::Result<()> {
     let specs = table::parse_specs(&a.messages)?;
     let parquet = match a.format {
         Some(f) => f == TableFormat::Parquet,
-        None => crate::parquet::wants_parquet(&a.output),
+        None => drivecycle_trace::is_parquet_path(&a.output),
     };
     let stdout = crate::output::is_stdout(&a.output);
     if parquet && stdout {
