@@ -393,6 +393,15 @@ pub fn prepare(
     Ok(Pending { inner })
 }
 
+/// Puts every output in place, in order; the first that fails stops the rest, whose
+/// temporary files go as they drop.
+pub fn commit_all(pending: impl IntoIterator<Item = Pending>) -> anyhow::Result<()> {
+    for p in pending {
+        p.commit()?;
+    }
+    Ok(())
+}
+
 impl Pending {
     /// Puts the output in place.
     pub fn commit(self) -> anyhow::Result<()> {
