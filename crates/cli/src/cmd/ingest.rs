@@ -305,10 +305,7 @@ impl Outputs for Files {
         for seg in &files.segments {
             pending.push(bytes(seg)?);
         }
-        for p in pending {
-            p.commit()?;
-        }
-        Ok(())
+        crate::output::commit_all(pending)
     }
 
     fn stops(&self, e: &anyhow::Error) -> bool {

@@ -191,6 +191,13 @@ pub(crate) fn parse<'a>(
     )?)
 }
 
+/// A warning on stderr for each of `lines` about the log `path`.
+pub(crate) fn warn_each(path: &Path, lines: &[String]) {
+    for line in lines {
+        crate::term::note(&format!("warning: {}: {line}", path.display()));
+    }
+}
+
 impl Commands {
     pub fn run(self) -> anyhow::Result<()> {
         let Commands::Ulog { json, cmd } = self;
@@ -212,9 +219,7 @@ fn info(a: &InfoArgs, json: bool) -> anyhow::Result<()> {
         return crate::output::print_json(&drivecycle_ulog::json::info(&u));
     }
     crate::term::print(&text::info(&u, a.brief))?;
-    for w in &u.warnings {
-        crate::term::note(&format!("warning: {}: {w}", a.file.display()));
-    }
+    warn_each(&a.file, &u.warnings);
     Ok(())
 }
 
@@ -310,9 +315,7 @@ fn csv(a: &CsvArgs, json: bool) -> anyhow::Result<()> {
             "damage": u.damage.summary_lines(),
         }))?;
     }
-    for line in u.damage.summary_lines() {
-        crate::term::note(&format!("warning: {}: {line}", a.file.display()));
-    }
+    warn_each(&a.file, &u.damage.summary_lines());
     Ok(())
 }
 
@@ -360,9 +363,7 @@ fn mcap(a: &McapArgs, json: bool) -> anyhow::Result<()> {
             summary: &s,
         })?;
     }
-    for line in &s.damage {
-        crate::term::note(&format!("warning: {}: {line}", a.file.display()));
-    }
+    warn_each(&a.file, &s.damage);
     let seconds = start.elapsed().as_secs_f64();
     crate::term::note(&s.describe(&a.file, &a.output, seconds));
     Ok(())

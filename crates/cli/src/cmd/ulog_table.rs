@@ -161,9 +161,7 @@ pub fn run(a: &TableArgs, json: bool) -> anyhow::Result<()> {
             .lock()
             .write_all(sidecar.methods_text().as_bytes())?;
     }
-    for line in u.damage.summary_lines() {
-        crate::term::note(&format!("warning: {origin}: {line}"));
-    }
+    super::ulog::warn_each(&a.file, &u.damage.summary_lines());
     if json && !stdout {
         #[derive(serde::Serialize)]
         struct Out<'a> {
@@ -190,29 +188,17 @@ fn write_outputs(
     sidecar: &Sidecar,
     sidecar_path: Option<&Path>,
 ) -> anyhow::Result<()> {
-    if parquet {
-        let bytes = parquet_bytes(cols, grid)?;
-        let mut pending = vec![crate::output::prepare_bytes(&a.output, &bytes)?];
-        if let Some(p) = sidecar_path {
-            pending.push(crate::output::prepare_json(p, sidecar)?);
-        }
-        for p in pending {
-            p.commit()?;
-        }
-        return Ok(());
+    if !parquet && sidecar_path.is_none() {
+        return crate::output::write_file(&a.output, |w| write_csv(cols, grid, w));
     }
-    let fill = |w: &mut dyn Write| -> anyhow::Result<()> { write_csv(cols, grid, w) };
-    match sidecar_path {
-        Some(p) => {
-            let pending = [
-                crate::output::prepare(&a.output, fill)?,
-                crate::output::prepare_json(p, sidecar)?,
-            ];
-            for p in pending {
-                p.commit()?;
-            }
-            Ok(())
-        }
-        None => crate::output::write_file(&a.output, fill),
+    let table = if parquet {
+        crate::output::prepare_bytes(&a.output, &parquet_bytes(cols, grid)?)?
+    } else {
+        crate::output::prepare(&a.output, |w| write_csv(cols, grid, w))?
+    };
+    let mut pending = vec![table];
+    if let Some(p) = sidecar_path {
+        pending.push(crate::output::prepare_json(p, sidecar)?);
     }
+    crate::output::commit_all(pending)
 }
