@@ -406,6 +406,23 @@ pub struct Imported {
     pub notes: Vec<String>,
 }
 
+impl Imported {
+    /// The vehicle file `vehicle import` writes: a header naming `origin` and the notes of how
+    /// each value was mapped, as comments, then the vehicle's TOML.
+    pub fn to_toml(&self, origin: &str) -> String {
+        let mut out = format!(
+            "# Imported by `drivecycle vehicle import` from the FASTSim 3 file {origin}.\n\
+             # docs/vehicle.md (\"FASTSim vehicles\") says how each value is mapped:\n"
+        );
+        for n in &self.notes {
+            out.push_str(&format!("#   {n}\n"));
+        }
+        out.push('\n');
+        out.push_str(&self.vehicle.to_toml());
+        out
+    }
+}
+
 /// A dotted path into the YAML document and the value there.
 struct Node<'a> {
     path: String,

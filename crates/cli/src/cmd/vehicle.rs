@@ -34,15 +34,7 @@ impl Action {
         let text =
             std::fs::read_to_string(&a.file).map_err(|e| anyhow::anyhow!("{origin}: {e}"))?;
         let imp = import_fastsim_yaml(&text, &origin)?;
-        let mut out = format!(
-            "# Imported by `drivecycle vehicle import` from the FASTSim 3 file {origin}.\n\
-             # docs/vehicle.md (\"FASTSim vehicles\") says how each value is mapped:\n"
-        );
-        for n in &imp.notes {
-            out.push_str(&format!("#   {n}\n"));
-        }
-        out.push('\n');
-        out.push_str(&imp.vehicle.to_toml());
+        let out = imp.to_toml(&origin);
         match &a.output {
             Some(p) => {
                 crate::output::guard([a.file.as_path()], [p.as_path()])?;
