@@ -162,6 +162,26 @@ pub fn manifest<'a>(files: impl IntoIterator<Item = &'a OutFile>) -> Vec<Manifes
     out
 }
 
+/// run.json's manifest once the report is drawn again as `rendered`: the entries of the data
+/// files kept, those of the rendered files as they are now. Also gives the rendered files the
+/// earlier rendering listed and this one did not draw, which are ours to remove.
+pub fn rerendered(mut run: RunInfo, rendered: &[OutFile]) -> (RunInfo, Vec<String>) {
+    let drawn: BTreeSet<&str> = rendered.iter().map(|f| f.path.as_str()).collect();
+    let mut kept = Vec::new();
+    let mut stale = Vec::new();
+    for e in run.manifest.take().unwrap_or_default() {
+        if !files::is_rendered(&e.path) {
+            kept.push(e);
+        } else if !drawn.contains(e.path.as_str()) {
+            stale.push(e.path);
+        }
+    }
+    kept.extend(manifest(rendered));
+    sort_manifest(&mut kept);
+    run.manifest = Some(kept);
+    (run, stale)
+}
+
 /// Folder-walk order: by path component, so `traces/…` sorts as the folder `traces` does.
 pub fn sort_manifest(m: &mut [ManifestEntry]) {
     m.sort_by(|a, b| a.path.split('/').cmp(b.path.split('/')));

@@ -10,8 +10,6 @@ use anyhow::Context;
 use clap::{Args, Subcommand};
 use drivecycle_pipeline::files;
 use drivecycle_pipeline::folder;
-use drivecycle_pipeline::report::Rendered;
-use drivecycle_pipeline::results::RunInfo;
 
 use crate::output::write_bytes;
 
@@ -54,7 +52,14 @@ impl Commands {
         for f in &r.files {
             write_bytes(&a.dir.join(&f.path), &f.bytes)?;
         }
-        let run = with_rendered(run, &r, &a.dir)?;
+        // Charts the earlier rendering drew and this one did not are listed, so ours to remove.
+        let (run, stale) = folder::rerendered(run, &r.files);
+        for rel in stale {
+            let p = a.dir.join(rel);
+            if std::fs::symlink_metadata(&p).is_ok() {
+                std::fs::remove_file(&p).with_context(|| format!("removing {}", p.display()))?;
+            }
+        }
         crate::output::write_json(&a.dir.join(files::RUN_JSON), &run)?;
         if a.json {
             return crate::output::print_json(&serde_json::json!({
@@ -72,25 +77,4 @@ impl Commands {
         );
         Ok(())
     }
-}
-
-/// run.json's manifest with the rendered files as they are now; charts the earlier rendering
-/// drew and this one did not are listed, so ours to remove, and removed.
-fn with_rendered(mut run: RunInfo, r: &Rendered, dir: &std::path::Path) -> anyhow::Result<RunInfo> {
-    let drawn: std::collections::BTreeSet<&str> = r.files.iter().map(|f| f.path.as_str()).collect();
-    let mut kept = Vec::new();
-    for e in run.manifest.take().unwrap_or_default() {
-        if !files::is_rendered(&e.path) {
-            kept.push(e);
-        } else if !drawn.contains(e.path.as_str()) {
-            let p = dir.join(&e.path);
-            if std::fs::symlink_metadata(&p).is_ok() {
-                std::fs::remove_file(&p).with_context(|| format!("removing {}", p.display()))?;
-            }
-        }
-    }
-    kept.extend(folder::manifest(&r.files));
-    folder::sort_manifest(&mut kept);
-    run.manifest = Some(kept);
-    Ok(run)
 }
