@@ -210,7 +210,7 @@ fn short(name: &str, w: usize) -> String {
             return format!("{}{s}", short(file, w.saturating_sub(s.len())));
         }
     }
-    let p = std::path::Path::new(name);
+    let p = Path::new(name);
     let n = if name.contains(std::path::MAIN_SEPARATOR) || p.extension().is_some() {
         p.file_stem()
             .map_or(name.to_string(), |s| s.to_string_lossy().into_owned())
@@ -221,11 +221,13 @@ fn short(name: &str, w: usize) -> String {
     n.chars().skip(k.saturating_sub(w)).collect()
 }
 
+/// Seconds as `M:SS.s`.
 fn min_sec(s: f64) -> String {
     let m = (s / 60.0).floor();
     format!("{}:{:04.1}", m as i64, s - m * 60.0)
 }
 
+/// Every statistic a row, each cycle a column (as wide as its shortened name, 10 to 28).
 fn stats_table(out: &mut String, stats: &[CycleStats]) -> fmt::Result {
     let w = stats
         .iter()
@@ -277,6 +279,7 @@ fn stats_table(out: &mut String, stats: &[CycleStats]) -> fmt::Result {
     Ok(())
 }
 
+/// The speed groups, a row each.
 fn groups(out: &mut String, g: &Groups) -> fmt::Result {
     writeln!(
         out,
@@ -293,6 +296,7 @@ fn groups(out: &mut String, g: &Groups) -> fmt::Result {
     Ok(())
 }
 
+/// Each parameter of the chosen cycle against the population, deviation and weight.
 fn assessment_rows(out: &mut String, rows: &[ParamRow]) -> fmt::Result {
     writeln!(
         out,
@@ -385,11 +389,12 @@ fn validation(out: &mut String, r: &BuildResult, v: &Validation) -> fmt::Result 
     Ok(())
 }
 
+/// Micro-trip `k` of the population as `TRACE#INDEX`.
 fn trip_label(r: &BuildResult, k: usize) -> String {
     r.microtrips.get(k).map_or_else(
         || format!("?{k}"),
         |m| {
-            let name = std::path::Path::new(&m.trace_name)
+            let name = Path::new(&m.trace_name)
                 .file_stem()
                 .map_or(m.trace_name.clone(), |s| s.to_string_lossy().into_owned());
             format!("{name}#{}", m.index)
@@ -397,6 +402,7 @@ fn trip_label(r: &BuildResult, k: usize) -> String {
     )
 }
 
+/// `build`'s report up to its validation.
 fn build_lines(out: &mut String, report: &BuildReport, output: &Path) -> fmt::Result {
     let r = &report.result;
     let usable = r.microtrips.iter().filter(|m| m.usable()).count();
@@ -533,10 +539,10 @@ pub fn run_json(
     })
 }
 
-/// The label column of the summary; the figures take the other 66 of 80 columns.
+/// The label column of `ingest`'s summary; the figures take the other 66 of 80 columns.
 const LABEL_W: usize = 14;
 
-/// The summary as a table that fits 80 columns: a label longer than its column gets a line of
+/// `ingest`'s summary as a table that fits 80 columns: a label longer than its column gets a line of
 /// its own above the figures, the output path goes on the line below them, and messages wrap.
 fn ingest_lines(out: &mut String, s: &Summary) -> fmt::Result {
     if !s.written.is_empty() {
@@ -733,4 +739,41 @@ fn run_lines(
         seconds
     )?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{min_sec, short, wrap};
+
+    #[test]
+    fn a_segment_of_a_trace_file_is_its_stem_and_number_cut_from_the_front() {
+        assert_eq!(
+            short("traces/d01-mon-peak.csv segment 2", 28),
+            "d01-mon-peak#2"
+        );
+        assert_eq!(short("traces/d01-mon-peak.csv segment 2", 8), "n-peak#2");
+        // A bundled name stays as it is.
+        assert_eq!(short("kathmandu", 28), "kathmandu");
+    }
+
+    #[test]
+    fn minutes_and_seconds_keep_a_tenth() {
+        assert_eq!(min_sec(75.25), "1:15.2");
+        assert_eq!(min_sec(2775.0), "46:15.0");
+    }
+
+    #[test]
+    fn a_long_path_wraps_inside_the_word_within_80_columns() {
+        let path = format!("/{}", "a".repeat(150));
+        let mut out = String::new();
+        wrap(&mut out, &path, "  ").unwrap();
+        let lines: Vec<&str> = out.lines().collect();
+        assert!(
+            lines.len() == 2 && lines.iter().all(|l| l.chars().count() <= 80),
+            "{out}"
+        );
+        assert!(lines[0].starts_with("  /a") && lines[1].starts_with("    a"));
+        let joined: String = lines.iter().map(|l| l.trim_start()).collect();
+        assert_eq!(joined, path);
+    }
 }
