@@ -118,6 +118,7 @@ pub fn summary(s: &Summary, v: &Vehicle) -> String {
     fit_80(&text(|o| summary_lines(o, s, v)))
 }
 
+/// The summary's lines, before they are wrapped.
 fn summary_lines(o: &mut String, s: &Summary, v: &Vehicle) -> fmt::Result {
     let e = &s.energy;
     writeln!(

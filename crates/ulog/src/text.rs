@@ -241,3 +241,28 @@ pub fn message_lines(list: &[TextMessage]) -> String {
         Ok(())
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{hms, message_lines, TextMessage};
+
+    #[test]
+    fn times_are_whole_seconds_as_pyulog_prints_them() {
+        assert_eq!(hms(3_723_900_000.0), "1:02:03");
+        // A log whose last timestamp is before its first: 0, not a wrapped-around time.
+        assert_eq!(hms(-5.0), "0:00:00");
+    }
+
+    #[test]
+    fn a_message_line_has_its_time_to_the_millisecond() {
+        let m = TextMessage {
+            timestamp_us: 61_234_567,
+            level: "INFO",
+            text: "[commander] Takeoff detected".into(),
+        };
+        assert_eq!(
+            message_lines(&[m]),
+            "0:01:01.234 INFO: [commander] Takeoff detected\n"
+        );
+    }
+}
