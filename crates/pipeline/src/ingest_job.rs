@@ -166,6 +166,25 @@ pub struct Summary {
     pub write_failed: Vec<Failed>,
 }
 
+impl Summary {
+    /// What failed, in a line that points at the summary's list; `None` when nothing did.
+    pub fn failure(&self) -> Option<String> {
+        if self.files_failed > 0 {
+            Some(format!(
+                "{} of {} files gave no trace (listed above)",
+                self.files_failed, self.files
+            ))
+        } else if !self.write_failed.is_empty() {
+            Some(format!(
+                "{} trace(s) could not be written (listed above)",
+                self.write_failed.len()
+            ))
+        } else {
+            None
+        }
+    }
+}
+
 /// What [`IngestJob::write`] gives: the summary, and the reports table when the traces are one
 /// (for the caller to write after the traces).
 #[derive(Debug, Clone)]

@@ -253,17 +253,7 @@ impl IngestArgs {
             drivecycle_pipeline::text::ingest(summary)
         };
         crate::term::print_beside(&text, on_stdout)?;
-        let failed = if summary.files_failed > 0 {
-            format!(
-                "{} of {} files gave no trace (listed above)",
-                summary.files_failed, summary.files
-            )
-        } else if !summary.write_failed.is_empty() {
-            format!(
-                "{} trace(s) could not be written (listed above)",
-                summary.write_failed.len()
-            )
-        } else {
+        let Some(failed) = summary.failure() else {
             return Ok(());
         };
         if summary.written.is_empty() {
