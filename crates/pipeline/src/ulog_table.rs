@@ -82,6 +82,23 @@ impl Sidecar {
     }
 }
 
+/// A warning for each topic instance of the log `origin` whose samples the table took sorted
+/// because they were not in time order, once per instance.
+pub fn reordered_warnings(origin: &str, infos: &[ColumnInfo]) -> Vec<String> {
+    let mut seen = Vec::new();
+    let mut out = Vec::new();
+    for c in infos.iter().filter(|c| c.reordered) {
+        if !seen.contains(&(&c.topic, c.multi_id)) {
+            seen.push((&c.topic, c.multi_id));
+            out.push(format!(
+                "warning: {origin}: samples of `{}` instance {} are not in time order; the table takes them sorted by timestamp",
+                c.topic, c.multi_id
+            ));
+        }
+    }
+    out
+}
+
 /// `out/table.csv` → `out/table.columns.json`.
 pub fn sidecar_path(out: &Path) -> PathBuf {
     let stem = out

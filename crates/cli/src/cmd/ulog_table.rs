@@ -7,7 +7,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::bail;
 use clap::{Args, ValueEnum};
-use drivecycle_pipeline::ulog_table::{parquet_bytes, sidecar_path, write_csv, Sidecar};
+use drivecycle_pipeline::ulog_table::{
+    parquet_bytes, reordered_warnings, sidecar_path, write_csv, Sidecar,
+};
 use drivecycle_ulog::table::{self, Column, Grid, MethodChoice};
 use drivecycle_ulog::TopicFilter;
 
@@ -130,15 +132,8 @@ pub fn run(a: &TableArgs, json: bool) -> anyhow::Result<()> {
         MethodArg::Hold => MethodChoice::Hold,
     };
     let (mut cols, infos) = table::columns(&u, &origin, &specs, method, a.max_age)?;
-    let mut warned = Vec::new();
-    for c in infos.iter().filter(|c| c.reordered) {
-        if !warned.contains(&(&c.topic, c.multi_id)) {
-            warned.push((&c.topic, c.multi_id));
-            crate::term::note(&format!(
-                "warning: {origin}: samples of `{}` instance {} are not in time order; the table takes them sorted by timestamp",
-                c.topic, c.multi_id
-            ));
-        }
+    for w in reordered_warnings(&origin, &infos) {
+        crate::term::note(&w);
     }
     let grid = table::grid(
         &cols,
