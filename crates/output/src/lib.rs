@@ -393,6 +393,15 @@ pub fn prepare(
     Ok(Pending { inner })
 }
 
+/// Puts every output in place, in order; the first that fails stops the rest, whose
+/// temporary files go as they drop.
+pub fn commit_all(pending: impl IntoIterator<Item = Pending>) -> anyhow::Result<()> {
+    for p in pending {
+        p.commit()?;
+    }
+    Ok(())
+}
+
 impl Pending {
     /// Puts the output in place.
     pub fn commit(self) -> anyhow::Result<()> {
@@ -672,6 +681,16 @@ fn remove_old(
         }
     }
     left
+}
+
+/// Writes `bytes` into `path` (see [`write_file`]): for files a library encoded whole.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    write_file(path, |w| Ok(w.write_all(bytes)?))
+}
+
+/// [`prepare`] for bytes encoded whole.
+pub fn prepare_bytes(path: &Path, bytes: &[u8]) -> anyhow::Result<Pending> {
+    prepare(path, |w| Ok(w.write_all(bytes)?))
 }
 
 /// Serialises `value` as pretty JSON into `path` (see [`write_file`]).

@@ -27,9 +27,12 @@ pub mod files;
 pub mod folder;
 pub mod ingest_job;
 pub mod mcap;
+pub mod parquet;
 pub mod report;
 pub mod results;
 pub mod stages;
+pub mod text;
+pub mod ulog_table;
 
 use std::path::{Path, PathBuf};
 

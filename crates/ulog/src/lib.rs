@@ -48,11 +48,14 @@ mod error;
 #[cfg(feature = "px4-events")]
 mod events;
 mod format;
+#[cfg(feature = "json")]
+pub mod json;
 mod log;
 mod message;
 pub mod pyfmt;
 mod reader;
 pub mod table;
+pub mod text;
 mod types;
 mod writer;
 

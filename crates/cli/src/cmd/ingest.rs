@@ -1,6 +1,5 @@
 //! `drivecycle ingest`: GPS logs of any format to clean time–speed traces.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
@@ -13,7 +12,7 @@ use drivecycle_pipeline::ingest_job::{
 };
 use drivecycle_trace::{Columns, TraceWriter};
 
-use crate::output::{is_stdout, prepare, Pending, Spool};
+use crate::output::{is_stdout, prepare_bytes, Pending, Spool};
 
 #[derive(Subcommand)]
 pub enum Commands {
@@ -207,7 +206,7 @@ impl IngestArgs {
             Some(OutFormat::Csv) => TraceFormat::Csv,
             Some(OutFormat::Parquet) => TraceFormat::Parquet,
             Some(OutFormat::Mcap) => TraceFormat::Mcap,
-            None if crate::parquet::wants_parquet(&self.output) => TraceFormat::Parquet,
+            None if drivecycle_trace::is_parquet_path(&self.output) => TraceFormat::Parquet,
             None => TraceFormat::Csv,
         }
     }
@@ -238,7 +237,7 @@ impl IngestArgs {
         });
         let done = job.write(read, &mut files)?;
         if let Some(r) = &done.reports {
-            crate::output::write_file(&r.path, |w| Ok(w.write_all(&r.bytes)?))?;
+            crate::output::write_bytes(&r.path, &r.bytes)?;
         }
         self.finish(&done.summary, job.file_mode)
     }
@@ -248,31 +247,13 @@ impl IngestArgs {
     fn finish(&self, summary: &Summary, file_mode: bool) -> anyhow::Result<()> {
         // With the trace on stdout, the summary goes to stderr so as not to mix with it.
         let on_stdout = file_mode && is_stdout(&self.output);
-        let quiet = crate::term::level() == crate::term::Level::Quiet;
-        if self.json && !on_stdout {
-            crate::output::print_json(summary)?;
-        } else if on_stdout && quiet {
-            // --quiet: nothing on stderr.
-        } else if self.json {
-            let mut e = std::io::stderr().lock();
-            serde_json::to_writer_pretty(&mut e, summary)?;
-            writeln!(e)?;
-        } else if on_stdout {
-            print_table(&mut std::io::stderr().lock(), summary)?;
+        let text = if self.json {
+            format!("{}\n", serde_json::to_string_pretty(summary)?)
         } else {
-            print_table(&mut std::io::stdout().lock(), summary)?;
-        }
-        let failed = if summary.files_failed > 0 {
-            format!(
-                "{} of {} files gave no trace (listed above)",
-                summary.files_failed, summary.files
-            )
-        } else if !summary.write_failed.is_empty() {
-            format!(
-                "{} trace(s) could not be written (listed above)",
-                summary.write_failed.len()
-            )
-        } else {
+            drivecycle_pipeline::text::ingest(summary)
+        };
+        crate::term::print_beside(&text, on_stdout)?;
+        let Some(failed) = summary.failure() else {
             return Ok(());
         };
         if summary.written.is_empty() {
@@ -302,9 +283,9 @@ impl Outputs for Files {
 
     /// Writes a trace, its report and its segments: all of them or none.
     fn put(&mut self, files: TraceFiles<Spooled>) -> anyhow::Result<()> {
-        let bytes = |f: &FileBytes| prepare(&f.path, |w| Ok(w.write_all(&f.bytes)?));
+        let bytes = |f: &FileBytes| prepare_bytes(&f.path, &f.bytes);
         let first = match files.body {
-            TraceBody::Bytes(b) => prepare(&files.path, |w| Ok(w.write_all(&b)?))?,
+            TraceBody::Bytes(b) => prepare_bytes(&files.path, &b)?,
             TraceBody::Spooled(s) => s.into_pending(&files.path)?,
         };
         let mut pending = vec![first];
@@ -314,10 +295,7 @@ impl Outputs for Files {
         for seg in &files.segments {
             pending.push(bytes(seg)?);
         }
-        for p in pending {
-            p.commit()?;
-        }
-        Ok(())
+        crate::output::commit_all(pending)
     }
 
     fn stops(&self, e: &anyhow::Error) -> bool {
@@ -357,121 +335,5 @@ impl TraceSink for Spooled {
                 self.state = Err(anyhow::Error::new(e).context("writing a trace sample"));
             }
         }
-    }
-}
-
-/// The label column of the summary; the figures take the other 66 of 80 columns.
-const LABEL_W: usize = 14;
-
-/// The summary as a table that fits 80 columns: a label longer than its column gets a line of
-/// its own above the figures, the output path goes on the line below them, and messages wrap.
-fn print_table(out: &mut impl Write, s: &Summary) -> anyhow::Result<()> {
-    if !s.written.is_empty() {
-        writeln!(
-            out,
-            "{:<LABEL_W$} {:>7} {:>7} {:>4} {:>6} {:>7} {:>7} {:>7} {:>6} {:>6}",
-            "input",
-            "fixes",
-            "dropped",
-            "segs",
-            "splits",
-            "samples",
-            "dist_km",
-            "max_kmh",
-            "filled",
-            "capped"
-        )?;
-    }
-    for w in &s.written {
-        let name = Path::new(&w.input)
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| w.input.clone());
-        let label = if w.part.is_empty() {
-            name
-        } else {
-            format!("{name} {}", w.part)
-        };
-        let label = if label.chars().count() > LABEL_W {
-            wrap(out, &label, "")?;
-            String::new()
-        } else {
-            label
-        };
-        writeln!(
-            out,
-            "{:<LABEL_W$} {:>7} {:>7} {:>4} {:>6} {:>7} {:>7.2} {:>7.1} {:>5.1}% {:>6}",
-            label,
-            w.fixes_read,
-            w.fixes_dropped,
-            w.segments,
-            w.gaps_split,
-            w.samples,
-            w.distance_km,
-            w.max_speed_kmh,
-            100.0 * w.filled_share,
-            w.speeds_capped,
-        )?;
-        wrap(out, &format!("→ {}", w.output), "  ")?;
-        if let (Some(sec), Some(m)) = (w.privacy_removed_s, w.privacy_removed_m) {
-            let line = format!(
-                "privacy: {sec:.0} s and {:.2} km removed at the segments' ends",
-                m / 1000.0
-            );
-            wrap(out, &line, "  ")?;
-        }
-    }
-    for f in &s.skipped_tracks {
-        wrap(out, &format!("skipped: {}", f.error), "")?;
-    }
-    for f in &s.failed {
-        wrap(out, &format!("FAILED: {}", f.error), "")?;
-    }
-    for f in &s.write_failed {
-        wrap(out, &format!("NOT WRITTEN: {}: {}", f.input, f.error), "")?;
-    }
-    writeln!(
-        out,
-        "{} files: {} ok, {} failed; {} traces written",
-        s.files,
-        s.files_ok,
-        s.files_failed,
-        s.written.len()
-    )
-    .context("writing the summary")?;
-    if !s.write_failed.is_empty() {
-        writeln!(out, "{} traces could not be written", s.write_failed.len())?;
-    }
-    Ok(())
-}
-
-/// Writes `text` after `indent` in lines of at most 80 columns: broken at spaces where it can,
-/// inside a word (a long path) where it must; continuation lines are indented two more.
-pub(super) fn wrap(out: &mut impl Write, text: &str, indent: &str) -> std::io::Result<()> {
-    const WIDTH: usize = 80;
-    let mut first = true;
-    let mut rest: Vec<char> = text.chars().collect();
-    loop {
-        let lead = if first {
-            indent.to_string()
-        } else {
-            format!("{indent}  ")
-        };
-        let room = WIDTH.saturating_sub(lead.chars().count()).max(20);
-        if rest.len() <= room {
-            let line: String = rest.iter().collect();
-            return writeln!(out, "{lead}{line}");
-        }
-        let cut = rest
-            .get(..=room)
-            .and_then(|w| w.iter().rposition(|&c| c == ' '))
-            .filter(|&k| k > 0)
-            .unwrap_or(room);
-        let line: String = rest.drain(..cut).collect();
-        writeln!(out, "{lead}{}", line.trim_end())?;
-        while rest.first() == Some(&' ') {
-            rest.remove(0);
-        }
-        first = false;
     }
 }

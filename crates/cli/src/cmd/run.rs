@@ -3,21 +3,19 @@
 //! it, and write every result and the report into DIR. The job is `drivecycle_pipeline::run`;
 //! this command checks the arguments and the folder, writes the files and prints.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use clap::{Args, Subcommand};
-use drivecycle_cycle::KMH_PER_MPS;
 use drivecycle_pipeline::folder::{self, OutFile};
 use drivecycle_pipeline::results::RunInfo;
-use drivecycle_pipeline::{checks, files, Done, Job, Progress, RunOptions};
+use drivecycle_pipeline::{checks, files, text, Job, Progress, RunOptions};
 use indicatif::ProgressBar;
 
 use crate::cmd::cycle::MethodArg;
-use crate::output::{write_file, write_json};
+use crate::output::{write_bytes, write_json};
 
 #[derive(Subcommand)]
 pub enum Commands {
@@ -231,7 +229,7 @@ fn write_report(
     let back = folder::read(out)?;
     let rendered = drivecycle_pipeline::report::render(&back, png, p)?;
     for f in &rendered.files {
-        write_file(&out.join(&f.path), |w| Ok(w.write_all(&f.bytes)?))?;
+        write_bytes(&out.join(&f.path), &f.bytes)?;
     }
     // run.json last: the manifest of every file above, which `report` and the next run trust.
     let info = RunInfo {
@@ -257,7 +255,7 @@ fn run(a: RunArgs) -> anyhow::Result<()> {
     let mut progress = Spinners::default();
     let mut data: Vec<OutFile> = Vec::new();
     let done = drivecycle_pipeline::run(&job, &mut progress, &mut |f| {
-        write_file(&out.join(&f.path), |w| Ok(w.write_all(&f.bytes)?))?;
+        write_bytes(&out.join(&f.path), &f.bytes)?;
         data.push(f.clone());
         Ok(())
     })?;
@@ -267,137 +265,11 @@ fn run(a: RunArgs) -> anyhow::Result<()> {
     staging.swap_into(&dest, &|rel: &Path| !previous.contains(rel))?;
     progress.done(&format!("report: {charts} charts"));
     if a.json {
-        return crate::output::print_json(&summary_json(&a.output, &done, &info, charts, t0));
+        let seconds = t0.elapsed().as_secs_f64();
+        let json = text::run_json(&a.output, &done, &info, charts, seconds);
+        return crate::output::print_json(&json);
     }
-    print_summary(&a.output, &done, &info, charts, t0)
-}
-
-/// `run --json`: the figures of the text summary, in SI-named keys, and the whole simulation
-/// summary.
-fn summary_json(
-    output: &Path,
-    done: &Done,
-    info: &RunInfo,
-    charts: usize,
-    t0: Instant,
-) -> serde_json::Value {
-    let built = &done.built.result;
-    let cycle = &done.built.cycle;
-    serde_json::json!({
-        "output": output.display().to_string(),
-        "report": output.join(files::REPORT_HTML).display().to_string(),
-        "files": info.files.len(),
-        "charts": charts,
-        "seconds": t0.elapsed().as_secs_f64(),
-        "population": {
-            "traces": done.population.members.len(),
-            "distance_m": built.population.distance_m,
-            "duration_s": built.population.duration_s,
-            "microtrips": built.microtrips.len(),
-            "groups": built.groups.groups.len(),
-        },
-        "cycle": {
-            "duration_s": cycle.duration_s(),
-            "distance_m": cycle.distance_m(),
-            "avg_speed_kmh": built.chosen.avg_speed_mps * KMH_PER_MPS,
-            "deviation_pct": built.assessment.score,
-            "candidates": built.candidates_generated,
-        },
-        "vehicle": done.results.vehicle.name,
-        "recommended_gear": done.results.analysis.recommendation.gear,
-        "simulation": done.results.summary,
-        "warnings": built.warnings.iter().map(|w| w.message.clone()).collect::<Vec<_>>(),
-        "failed": done
-            .ingested
-            .failed()
-            .map(|i| serde_json::json!({"input": i.path, "error": i.error}))
-            .collect::<Vec<_>>(),
-    })
-}
-
-/// What a person reads.
-fn print_summary(
-    output: &Path,
-    done: &Done,
-    info: &RunInfo,
-    charts: usize,
-    t0: Instant,
-) -> anyhow::Result<()> {
-    let built = &done.built.result;
-    let cycle = &done.built.cycle;
-    let s = &done.results.summary;
-    let gear = done
-        .results
-        .analysis
-        .recommendation
-        .gear
-        .map_or_else(|| "none".to_string(), |g| g.to_string());
-    let range = |x: Option<f64>| x.map_or_else(|| "–".to_string(), |x| format!("{x:.1}"));
-    let mut o = std::io::stdout().lock();
-    writeln!(
-        o,
-        "population   {} trace(s), {:.2} km, {:.1} min, {} micro-trips in {} groups",
-        done.population.members.len(),
-        built.population.distance_m / 1000.0,
-        built.population.duration_s / 60.0,
-        built.microtrips.len(),
-        built.groups.groups.len()
-    )?;
-    writeln!(
-        o,
-        "cycle        {:.0} s, {:.3} km, avg {:.1} km/h, weighted deviation {:.2} % (best of {})",
-        cycle.duration_s(),
-        cycle.distance_m() / 1000.0,
-        built.chosen.avg_speed_mps * KMH_PER_MPS,
-        built.assessment.score,
-        built.candidates_generated
-    )?;
-    writeln!(
-        o,
-        "vehicle      {} (gear {}, regen {:.0} %)",
-        done.results.vehicle.name,
-        s.gear,
-        s.regen_share * 100.0
-    )?;
-    writeln!(
-        o,
-        "energy       {:.1} Wh/km, {:.3} kWh net, {:.3} kWh regenerated",
-        s.wh_per_km, s.energy.battery_net_kwh, s.energy.regen_kwh
-    )?;
-    writeln!(
-        o,
-        "battery      SoC {:.1} → {:.2} %, max {:.1} A discharge, {:.1} A regen",
-        s.soc_start_pct, s.soc_final_pct, s.max_discharge_current_a, s.max_regen_current_a
-    )?;
-    writeln!(
-        o,
-        "motor        max {:.1} N·m, peak {:.1} kW; recommended gear: {gear}",
-        s.max_torque_nm, s.peak_motor_power_kw
-    )?;
-    writeln!(
-        o,
-        "range        {} km (SoC method), {} km (usable energy)",
-        range(s.range_soc_km),
-        range(s.range_energy_km)
-    )?;
-    for w in &built.warnings {
-        writeln!(o, "warning      {}", w.message)?;
-    }
-    for i in done.ingested.failed() {
-        writeln!(
-            o,
-            "failed       {}: {}",
-            i.path,
-            i.error.as_deref().unwrap_or("")
-        )?;
-    }
-    writeln!(
-        o,
-        "wrote        {} ({} files, {} charts) in {:.2} s",
-        output.join(files::REPORT_HTML).display(),
-        info.files.len(),
-        charts,
-        t0.elapsed().as_secs_f64()
-    )?;
+    let seconds = t0.elapsed().as_secs_f64();
+    crate::term::print(&text::run(&a.output, &done, &info, charts, seconds))?;
     Ok(())
 }

@@ -1,12 +1,12 @@
 //! `drivecycle ulog`: look inside PX4 ULog files, with the output of pyulog's tools
 //! (`ulog_info -v`, `ulog_params`, `ulog_messages`, `ulog2csv`).
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
-use drivecycle_ingest::ulog::{log_level_name, pyfmt, ReadOptions, TopicFilter, Ulog};
+use drivecycle_ulog::text::{self, ParamChanges};
+use drivecycle_ulog::{pyfmt, ReadOptions, TopicFilter, Ulog};
 
 #[derive(Subcommand)]
 pub enum Commands {
@@ -191,15 +191,11 @@ pub(crate) fn parse<'a>(
     )?)
 }
 
-fn hms(us: f64) -> String {
-    // pyulog: int(t/1e6), then divmod into h:mm:ss.
-    let s = us / 1e6;
-    let s = if s.is_finite() && s > 0.0 {
-        s as u64
-    } else {
-        0
-    };
-    format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
+/// A warning on stderr for each of `lines` about the log `path`.
+pub(crate) fn warn_each(path: &Path, lines: &[String]) {
+    for line in lines {
+        crate::term::note(&format!("warning: {}: {line}", path.display()));
+    }
 }
 
 impl Commands {
@@ -220,85 +216,10 @@ fn info(a: &InfoArgs, json: bool) -> anyhow::Result<()> {
     let data = read(&a.file)?;
     let u = parse(&data, &a.file, TopicFilter::All)?;
     if json {
-        return crate::output::print_json(&super::ulog_json::info(&u));
+        return crate::output::print_json(&drivecycle_ulog::json::info(&u));
     }
-    let mut o = std::io::stdout().lock();
-    if u.file_corruption {
-        writeln!(o, "Warning: file has data corruption(s)")?;
-    }
-    writeln!(
-        o,
-        "Logging start time: {}, duration: {}",
-        hms(u.start_timestamp_us as f64),
-        hms(u.last_timestamp_us as f64 - u.start_timestamp_us as f64)
-    )?;
-    if u.dropouts.is_empty() {
-        writeln!(o, "No Dropouts")?;
-    } else {
-        let total: u64 = u.dropouts.iter().map(|d| d.duration_ms as u64).sum();
-        let max = u.dropouts.iter().map(|d| d.duration_ms).max().unwrap_or(0);
-        writeln!(
-            o,
-            "Dropouts: count: {}, total duration: {:.1} s, max: {} ms, mean: {} ms",
-            u.dropouts.len(),
-            total as f64 / 1000.0,
-            max,
-            total / u.dropouts.len() as u64
-        )?;
-    }
-    if let Some(v) = u.version_string() {
-        writeln!(o, "SW Version: {v}")?;
-    }
-    writeln!(o, "Info Messages:")?;
-    for (k, (_, v)) in &u.info {
-        if !a.brief || !k.starts_with("perf_") {
-            writeln!(o, " {k}: {}", pyfmt::py_str(v))?;
-        }
-    }
-    if !u.info_multiple.is_empty() {
-        if a.brief {
-            let parts: Vec<String> = u
-                .info_multiple
-                .iter()
-                .map(|(k, (_, v))| format!("[{k}: {}]", v.len()))
-                .collect();
-            writeln!(o, "Info Multiple Messages: {}", parts.join(", "))?;
-        } else {
-            writeln!(o, "Info Multiple Messages:")?;
-            for (k, (_, v)) in &u.info_multiple {
-                writeln!(o, " {k}: {}", pyfmt::py_nested_list(v))?;
-            }
-        }
-    }
-    writeln!(o)?;
-    writeln!(
-        o,
-        "{:<41} {:7}, {:10}",
-        "Name (multi id, message size in bytes)", "number of data points", "total bytes"
-    )?;
-    let mut sets: Vec<_> = u.datasets.iter().collect();
-    // pyulog sorts by name + str(multi_id) as one string.
-    sets.sort_by_cached_key(|d| format!("{}{}", d.name, d.multi_id));
-    for d in sets {
-        let name_id = format!("{} ({}, {})", d.name, d.multi_id, d.layout.size);
-        writeln!(
-            o,
-            " {:<40} {:7} {:10}",
-            name_id,
-            d.len(),
-            d.layout.size * d.len()
-        )?;
-    }
-    if !u.damage.is_empty() {
-        writeln!(o)?;
-        writeln!(o, "Damage (not in pyulog's output):")?;
-        for line in u.damage.summary_lines() {
-            writeln!(o, " {line}")?;
-        }
-    }
-    for w in &u.warnings {
-        crate::term::note(&format!("warning: {}: {w}", a.file.display()));
-    }
+    crate::term::print(&text::info(&u, a.brief))?;
+    warn_each(&a.file, &u.warnings);
     Ok(())
 }
 
@@ -320,86 +241,40 @@ fn params(a: &ParamsArgs, json: bool) -> anyhow::Result<()> {
                 DefaultKind::System => 0,
                 DefaultKind::CurrentSetup => 1,
             };
-            static EMPTY: std::collections::BTreeMap<String, drivecycle_ingest::ulog::InfoValue> =
+            static EMPTY: std::collections::BTreeMap<String, drivecycle_ulog::InfoValue> =
                 std::collections::BTreeMap::new();
             u.default_parameters.get(&bit).unwrap_or(&EMPTY)
         }
     };
     if json {
-        return crate::output::print_json(&super::ulog_json::params(&u, params, initial));
+        return crate::output::print_json(&drivecycle_ulog::json::params(&u, params, initial));
     }
-    let d = &a.delimiter;
-    let mut o = std::io::BufWriter::new(std::io::stdout().lock());
-    for (k, v) in params {
-        write!(o, "{k}{d}{}", pyfmt::py_str(v))?;
-        let changes = u.changed_parameters.iter().filter(|c| &c.name == k);
-        if a.timestamps {
-            for c in changes.clone() {
-                write!(o, "{d}{}", pyfmt::py_str(&c.value))?;
-            }
-            write!(o, "\ntimestamp{d}0")?;
-            for c in changes {
-                write!(o, "{d}{}", c.timestamp_us)?;
-            }
-        } else if !initial {
-            for c in changes {
-                write!(o, "{d}{}", pyfmt::py_str(&c.value))?;
-            }
-        }
-        writeln!(o)?;
-    }
-    o.flush()?;
+    let changes = if a.timestamps {
+        ParamChanges::Timestamps
+    } else if initial {
+        ParamChanges::Initial
+    } else {
+        ParamChanges::Values
+    };
+    crate::term::print(&text::params(&u, params, changes, &a.delimiter))?;
     Ok(())
 }
 
 fn messages(path: &Path, json: bool) -> anyhow::Result<()> {
     let data = read(path)?;
     let u = parse(&data, path, TopicFilter::only(["event"]))?;
-    let px4 = matches!(u.info.get("sys_name"), Some((_, v)) if v.as_str() == Some("PX4"));
-    let mut list: Vec<(u64, &str, String)> = Vec::new();
-    if px4 {
-        // Events first, then the strings: the stable sort keeps that order at equal times,
-        // as pyulog's does.
-        match drivecycle_ingest::ulog::px4_events(&u) {
-            Ok(events) => list.extend(
-                events
-                    .into_iter()
-                    .map(|e| (e.timestamp_us, e.level, e.message)),
-            ),
-            Err(e) => crate::term::note(&format!(
-                "warning: {}: PX4 events not decoded: {e}",
-                path.display()
-            )),
-        }
+    let (list, failed) = text::messages(&u);
+    if let Some(e) = failed {
+        crate::term::note(&format!(
+            "warning: {}: PX4 events not decoded: {e}",
+            path.display()
+        ));
     }
-    for m in &u.logged_messages {
-        // PX4 also logs each event as a string with a trailing tab; pyulog drops those
-        // copies on PX4 logs.
-        if px4 && m.text.ends_with('\t') {
-            continue;
-        }
-        list.push((m.timestamp_us, log_level_name(m.level), m.text.clone()));
-    }
-    list.sort_by_key(|m| m.0);
     if json {
         let origin = path.display().to_string();
-        return crate::output::print_json(&super::ulog_json::messages(&origin, &list));
+        return crate::output::print_json(&drivecycle_ulog::json::messages(&origin, &list));
     }
-    let mut o = std::io::BufWriter::new(std::io::stdout().lock());
-    for (t, level, text) in list {
-        // pyulog: int(t / 1000) ms, then h:mm:ss.mmm.
-        let total_ms = (t as f64 / 1000.0) as u64;
-        let s = total_ms / 1000;
-        writeln!(
-            o,
-            "{}:{:02}:{:02}.{:03} {level}: {text}",
-            s / 3600,
-            s / 60 % 60,
-            s % 60,
-            total_ms % 1000
-        )?;
-    }
-    o.flush()?;
+    crate::term::print(&text::message_lines(&list))?;
     Ok(())
 }
 
@@ -411,20 +286,14 @@ fn csv(a: &CsvArgs, json: bool) -> anyhow::Result<()> {
     crate::output::guard([a.file.as_path()], [])?;
     let data = read(&a.file)?;
     let u = parse(&data, &a.file, filter)?;
-    let base = a
+    let log_file = a
         .file
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let prefix = if base.to_lowercase().ends_with(".ulg") {
-        base[..base.len() - 4].to_string()
-    } else {
-        base
-    };
     let mut written = Vec::new();
     for d in &u.datasets {
-        let name = format!("{prefix}_{}_{}.csv", d.name.replace('/', "_"), d.multi_id);
-        let path = a.output.join(&name);
+        let path = a.output.join(pyfmt::csv_file_name(&log_file, d));
         if !json {
             println!("Writing {} ({} data points)", path.display(), d.len());
         }
@@ -446,9 +315,7 @@ fn csv(a: &CsvArgs, json: bool) -> anyhow::Result<()> {
             "damage": u.damage.summary_lines(),
         }))?;
     }
-    for line in u.damage.summary_lines() {
-        crate::term::note(&format!("warning: {}: {line}", a.file.display()));
-    }
+    warn_each(&a.file, &u.damage.summary_lines());
     Ok(())
 }
 
@@ -496,24 +363,8 @@ fn mcap(a: &McapArgs, json: bool) -> anyhow::Result<()> {
             summary: &s,
         })?;
     }
-    for line in &s.damage {
-        crate::term::note(&format!("warning: {}: {line}", a.file.display()));
-    }
-    crate::term::note(&format!(
-        "{} → {}: {} topic channels, {} samples, {} log messages ({} tagged), {} GPS fixes, \
-{} parameter changes, {} dropouts, {} metadata records; {:.1} MB read in {:.2} s",
-        a.file.display(),
-        a.output.display(),
-        s.topic_channels,
-        s.samples,
-        s.log_messages,
-        s.tagged_messages,
-        s.location_fixes,
-        s.parameter_changes,
-        s.dropouts,
-        s.metadata_records,
-        s.bytes_read as f64 / 1e6,
-        start.elapsed().as_secs_f64()
-    ));
+    warn_each(&a.file, &s.damage);
+    let seconds = start.elapsed().as_secs_f64();
+    crate::term::note(&s.describe(&a.file, &a.output, seconds));
     Ok(())
 }

@@ -1,6 +1,5 @@
 //! `drivecycle vehicle import`: a FASTSim 3 vehicle file as a drivecycle vehicle file.
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
@@ -35,22 +34,14 @@ impl Action {
         let text =
             std::fs::read_to_string(&a.file).map_err(|e| anyhow::anyhow!("{origin}: {e}"))?;
         let imp = import_fastsim_yaml(&text, &origin)?;
-        let mut out = format!(
-            "# Imported by `drivecycle vehicle import` from the FASTSim 3 file {origin}.\n\
-             # docs/vehicle.md (\"FASTSim vehicles\") says how each value is mapped:\n"
-        );
-        for n in &imp.notes {
-            out.push_str(&format!("#   {n}\n"));
-        }
-        out.push('\n');
-        out.push_str(&imp.vehicle.to_toml());
+        let out = imp.to_toml(&origin);
         match &a.output {
             Some(p) => {
                 crate::output::guard([a.file.as_path()], [p.as_path()])?;
-                crate::output::write_file(p, |w| Ok(w.write_all(out.as_bytes())?))?
+                crate::output::write_bytes(p, out.as_bytes())?
             }
             None if a.json => {}
-            None => std::io::stdout().lock().write_all(out.as_bytes())?,
+            None => crate::term::print(&out)?,
         }
         if a.json {
             return crate::output::print_json(&serde_json::json!({
