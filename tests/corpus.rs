@@ -191,7 +191,8 @@ const KNOWN_MISSES: &[(&str, &str)] = &[
     ),
     (
         "reference/track/simint.csv",
-        "0.5 s fixes whose receiver speed integrates 9 % under their chords",
+        "synthetic (no receiver speed): its 0.5 s chords imply 1–87 m/s and ±100 m/s², 36 of 93 \
+         steps beyond the 10 m/s² bound, which holds the trace 9 % under them",
     ),
 ];
 
