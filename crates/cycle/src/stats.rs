@@ -1758,4 +1758,25 @@ mod tests {
         let s = Sums::over_slices(&t, &[2.0, 2.5625, 2.0], 0, 2, &th, &grid, |_, _| {});
         assert_eq!((s.cruise_s, s.accel_s, s.decel_s), (0.0, 1.0, 1.0));
     }
+
+    #[test]
+    fn a_steady_line_is_below_a_speed_only_when_slower() {
+        assert_eq!(share_below(2.0, 2.0, 2.0), 0.0);
+        assert_eq!(share_below(1.0, 1.0, 2.0), 1.0);
+        // 0 → 4 m/s crosses 1 m/s a quarter of the way.
+        assert_eq!(share_below(4.0, 0.0, 1.0), 0.25);
+    }
+
+    #[test]
+    fn rde_rpa_sums_the_inner_1_hz_samples_of_the_slice() {
+        // 0, 1, 2 m/s at 1 s: one inner sample, v = 1 m/s, a = (2 − 0)/2 = 1 m/s²: 1 m²/s².
+        assert_eq!(rde_rpa_m2ps2(&[0.0, 1.0, 2.0], &[0.0, 1.0, 2.0], 0, 2), 1.0);
+        // Two samples have no inner one.
+        assert_eq!(rde_rpa_m2ps2(&[0.0, 1.0], &[0.0, 1.0], 0, 1), 0.0);
+        // Samples 2..=5 of 0, 0, 0, 1, 2, 3 m/s: inner samples at 3 s (v 1, a 1) and 4 s (v 2,
+        // a 1): 3 m²/s²; the last sample, 3 m/s at 5 s, has no central difference.
+        let t = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0];
+        let v = [0.0, 0.0, 0.0, 1.0, 2.0, 3.0];
+        assert_eq!(rde_rpa_m2ps2(&t, &v, 2, 5), 3.0);
+    }
 }
