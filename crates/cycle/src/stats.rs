@@ -1779,4 +1779,14 @@ mod tests {
         let v = [0.0, 0.0, 0.0, 1.0, 2.0, 3.0];
         assert_eq!(rde_rpa_m2ps2(&t, &v, 2, 5), 3.0);
     }
+
+    #[test]
+    fn rde_rpa_reads_the_speed_line_at_whole_seconds_between_samples() {
+        // 0, 0, 4, 4 m/s at 0, 0.5, 2.5, 3 s: at 1 s the line is at 4·0.5/2 = 1 m/s, at 2 s
+        // 4·1.5/2 = 3 m/s. Inner 1 Hz samples: 1 m/s with a = (3 − 0)/2 = 1.5 m/s², 3 m/s with
+        // a = (4 − 1)/2 = 1.5 m/s²: 1.5 + 4.5 = 6 m²/s².
+        let t = [0.0, 0.5, 2.5, 3.0];
+        let v = [0.0, 0.0, 4.0, 4.0];
+        assert_eq!(rde_rpa_m2ps2(&t, &v, 0, 3), 6.0);
+    }
 }
