@@ -129,6 +129,19 @@ fn energy_balance_closes_on_every_bundled_cycle() {
 }
 
 #[test]
+fn energy_balance_closes_with_driveline_drag() {
+    // 10 N·m of drag at the motor takes wheel force in the dynamics exactly as in the wheel
+    // power the balance reads (`p_wheel` = (F − drag)·v̄): the balance must still close.
+    let mut v = Vehicle::default_study();
+    v.driveline.loss_torque_nm = 10.0;
+    for name in ["udds", "hwfet", "us06"] {
+        let s = simulate_summary(&v, &Cycle::load(name).unwrap(), &SimOptions::default()).unwrap();
+        assert!(s.energy.driveline_loss_kwh > 0.0);
+        closes(&s);
+    }
+}
+
+#[test]
 fn standstill_draws_only_aux_and_constant_loss() {
     let c = Cycle::new("parked", (0..=100).map(f64::from).collect(), vec![0.0; 101]).unwrap();
     let s = simulate_summary(&Vehicle::default_study(), &c, &SimOptions::default()).unwrap();
