@@ -236,6 +236,29 @@ fn rear_axle_adhesion_caps_traction() {
 }
 
 #[test]
+fn on_a_grade_the_axle_carries_the_weight_s_normal_share() {
+    let mut v = fresh();
+    v.road.adhesion_coefficient = 0.3;
+    v.road.grade_pct = 10.0;
+    v.axles = Some(Axles {
+        driven: DrivenAxle::Rear,
+        wheelbase_m: 2.65,
+        cg_to_front_axle_m: 1.14,
+        cg_height_m: 0.6,
+    });
+    let r = simulate_summary(&v, &Cycle::load("us06").unwrap(), &SimOptions::default()).unwrap();
+    // As on the level (rear_axle_adhesion_caps_traction) with W·cos θ = 14219.64/√1.01 =
+    // 14149.07 N and rolling 0.015 of it, 212.24 N: F_max = 0.3 × (6086.77 − 48.05)/0.932075
+    // = 1943.636 N, 103.1308 N·m at the motor.
+    assert!(
+        (r.max_torque_nm - 103.130_77).abs() < 1e-4,
+        "{}",
+        r.max_torque_nm
+    );
+    assert!(r.time_at_adhesion_limit_s > 0.0);
+}
+
+#[test]
 fn regeneration_on_the_rear_axle_is_capped_by_its_load_under_braking() {
     // Braking unloads the rear axle: with φ = 0.3 and all braking asked of the motor, the
     // regenerative force is at most μ(W·a/L − (B + F_roll)·h/L), so the friction brakes take
