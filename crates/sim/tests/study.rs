@@ -142,6 +142,21 @@ fn energy_balance_closes_with_driveline_drag() {
 }
 
 #[test]
+fn a_driver_of_unbounded_gain_lands_on_the_cycle_despite_driveline_drag() {
+    // The pedal solves the step's dynamics for the cycle's speed (backward Euler on the
+    // driver's own plant model): with a gain far past any error, and a cycle that asks for no
+    // more than the motor gives, every step ends on the cycle's speed whatever the drag, as
+    // long as the driver's model takes the drag off the wheel force as the dynamics do.
+    // (Taken the wrong way, it would miss by 2·h·F_drag ≈ 2 × 188 N / 1450 kg ≈ 0.26 m/s.)
+    let mut v = Vehicle::default_study();
+    v.driveline.loss_torque_nm = 10.0;
+    v.driver.kp_per_mps = 1e9;
+    let s = simulate_summary(&v, &Cycle::load("hwfet").unwrap(), &SimOptions::default()).unwrap();
+    assert_eq!(s.time_at_torque_limit_s, 0.0);
+    assert!(s.max_speed_error_kmh < 1e-3, "{}", s.max_speed_error_kmh);
+}
+
+#[test]
 fn standstill_draws_only_aux_and_constant_loss() {
     let c = Cycle::new("parked", (0..=100).map(f64::from).collect(), vec![0.0; 101]).unwrap();
     let s = simulate_summary(&Vehicle::default_study(), &c, &SimOptions::default()).unwrap();
