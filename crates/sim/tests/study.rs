@@ -157,6 +157,19 @@ fn a_driver_of_unbounded_gain_lands_on_the_cycle_despite_driveline_drag() {
 }
 
 #[test]
+fn gentle_braking_is_not_at_the_regeneration_limit() {
+    // 30 → 20 km/h in 10 s: 0.28 m/s², a brake demand of about 0.28 × 1450 = 400 N less the
+    // road load, of which the motor is asked half; its limit at these speeds (below the
+    // motor's base speed) is 0.75 × 200 N·m, about 2800 N at the wheels.
+    let t: Vec<f64> = (0..=10).map(f64::from).collect();
+    let v: Vec<f64> = (0..=10).map(|i| (30 - i) as f64 / 3.6).collect();
+    let c = Cycle::new("stop", t, v).unwrap();
+    let s = simulate_summary(&Vehicle::default_study(), &c, &SimOptions::default()).unwrap();
+    assert!(s.energy.regen_kwh > 0.0);
+    assert_eq!(s.time_at_regen_limit_s, 0.0);
+}
+
+#[test]
 fn standstill_draws_only_aux_and_constant_loss() {
     let c = Cycle::new("parked", (0..=100).map(f64::from).collect(), vec![0.0; 101]).unwrap();
     let s = simulate_summary(&Vehicle::default_study(), &c, &SimOptions::default()).unwrap();
