@@ -218,6 +218,17 @@ fn downhill_over_top_speed_is_held_by_the_friction_brakes_when_enforced() {
     let enf = simulate_summary(&study(LimitMode::Enforce), &c, &opts).unwrap();
     assert_eq!(enf.time_over_motor_speed_limit_s, 0.0);
     assert!(enf.max_motor_speed_rpm <= 6000.0 * (1.0 + 1e-9));
+    // The brakes' holding work is in the balance: wheel energy = kinetic change + drag +
+    // rolling + grade + friction.
+    let e = &enf.energy;
+    assert!(e.friction_brake_kwh > 0.0);
+    let wheel = e.traction_kwh - e.wheel_regen_kwh;
+    let mechanical =
+        e.kinetic_change_kwh + e.aero_kwh + e.rolling_kwh + e.grade_kwh + e.friction_brake_kwh;
+    assert!(
+        (wheel - mechanical).abs() <= 1e-3 * (e.traction_kwh + e.wheel_regen_kwh),
+        "wheel {wheel} vs {mechanical}"
+    );
 }
 
 #[test]
