@@ -815,7 +815,6 @@ impl Param {
         match self.unit() {
             "m/s" => (format!("{}_kmh", self.name()), v * KMH_PER_MPS),
             "m/s²" => (format!("{}_mps2", self.name()), v),
-            "1/km" => (self.name().to_string(), v),
             _ if self.is_distribution() => (format!("{}_diff_pct", self.name()), v),
             _ => (self.name().to_string(), v),
         }
@@ -1788,5 +1787,16 @@ mod tests {
         let t = [0.0, 0.5, 2.5, 3.0];
         let v = [0.0, 0.0, 4.0, 4.0];
         assert_eq!(rde_rpa_m2ps2(&t, &v, 0, 3), 6.0);
+    }
+
+    #[test]
+    fn a_sample_exactly_at_the_idle_speed_is_where_the_stop_begins() {
+        // 1 km/h is the idle speed: 3.6, 1, 0, 0, 3.6 km/h at 1 s. The second sample is at it,
+        // not below, so the idle line starts there (1 s) and ends where 0 → 1 m/s crosses
+        // 1/3.6 m/s (3.278 s): 2.278 s ≥ 2 s, one stop, its first idle sample the third.
+        let th = Thresholds::default();
+        let t = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let v = [1.0, th.idle_mps(), 0.0, 0.0, 1.0];
+        assert_eq!(stop_starts(&t, &v, &th), [2]);
     }
 }
