@@ -1799,4 +1799,16 @@ mod tests {
         let v = [1.0, th.idle_mps(), 0.0, 0.0, 1.0];
         assert_eq!(stop_starts(&t, &v, &th), [2]);
     }
+
+    #[test]
+    fn a_stop_s_idle_time_runs_from_crossing_to_crossing() {
+        // 2, 0, 0, 2 km/h-per-idle-speed (2u with u = 1 km/h) at 0, 1, 1.9, 2.9 s: the line
+        // falls through u halfway to the second sample (0.5 s) and rises through it halfway
+        // to the last (2.4 s): 1.9 s of idle, short of a 2 s stop; at 2.1 s apart, a stop.
+        let th = Thresholds::default();
+        let u = th.idle_mps();
+        let v = [2.0 * u, 0.0, 0.0, 2.0 * u];
+        assert!(stop_starts(&[0.0, 1.0, 1.9, 2.9], &v, &th).is_empty());
+        assert_eq!(stop_starts(&[0.0, 1.0, 2.1, 3.1], &v, &th), [1]);
+    }
 }
