@@ -1802,13 +1802,13 @@ mod tests {
 
     #[test]
     fn a_stop_s_idle_time_runs_from_crossing_to_crossing() {
-        // 2, 0, 0, 2 km/h-per-idle-speed (2u with u = 1 km/h) at 0, 1, 1.9, 2.9 s: the line
-        // falls through u halfway to the second sample (0.5 s) and rises through it halfway
-        // to the last (2.4 s): 1.9 s of idle, short of a 2 s stop; at 2.1 s apart, a stop.
+        // 2u, 0, 0, 2u (u the 1 km/h idle speed) at 0, 2, 2.4, 3.4 s: the line falls through u
+        // halfway to the second sample (1 s) and rises through it halfway to the last (2.9 s):
+        // 1.9 s of idle, short of a 2 s stop; with the third sample at 2.6 s, 2.1 s: a stop.
         let th = Thresholds::default();
         let u = th.idle_mps();
         let v = [2.0 * u, 0.0, 0.0, 2.0 * u];
-        assert!(stop_starts(&[0.0, 1.0, 1.9, 2.9], &v, &th).is_empty());
-        assert_eq!(stop_starts(&[0.0, 1.0, 2.1, 3.1], &v, &th), [1]);
+        assert!(stop_starts(&[0.0, 2.0, 2.4, 3.4], &v, &th).is_empty());
+        assert_eq!(stop_starts(&[0.0, 2.0, 2.6, 3.6], &v, &th), [1]);
     }
 }
