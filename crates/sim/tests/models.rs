@@ -190,16 +190,22 @@ fn the_hvac_load_follows_the_ambient_temperature() {
     assert_eq!(v.aux_power_w(), 3600.0);
 }
 
-#[test]
-fn rear_axle_adhesion_caps_traction() {
-    let mut v = fresh();
-    v.road.adhesion_coefficient = 0.3;
-    v.axles = Some(Axles {
+/// A rear-driven pickup's axles: 2.65 m wheelbase, the centre of gravity 1.14 m behind the
+/// front axle and 0.6 m up.
+fn pickup_rear_axle() -> Axles {
+    Axles {
         driven: DrivenAxle::Rear,
         wheelbase_m: 2.65,
         cg_to_front_axle_m: 1.14,
         cg_height_m: 0.6,
-    });
+    }
+}
+
+#[test]
+fn rear_axle_adhesion_caps_traction() {
+    let mut v = fresh();
+    v.road.adhesion_coefficient = 0.3;
+    v.axles = Some(pickup_rear_axle());
     let us06 = Cycle::load("us06").unwrap();
     let r = simulate_summary(&v, &us06, &SimOptions::default()).unwrap();
     // W = 1450 × 9.80665 = 14219.64 N, static rear share a/L = 1.14/2.65, rolling 0.015·W =
@@ -240,12 +246,7 @@ fn on_a_grade_the_axle_carries_the_weight_s_normal_share() {
     let mut v = fresh();
     v.road.adhesion_coefficient = 0.3;
     v.road.grade_pct = 10.0;
-    v.axles = Some(Axles {
-        driven: DrivenAxle::Rear,
-        wheelbase_m: 2.65,
-        cg_to_front_axle_m: 1.14,
-        cg_height_m: 0.6,
-    });
+    v.axles = Some(pickup_rear_axle());
     let r = simulate_summary(&v, &Cycle::load("us06").unwrap(), &SimOptions::default()).unwrap();
     // As on the level (rear_axle_adhesion_caps_traction) with W·cos θ = 14219.64/√1.01 =
     // 14149.07 N and rolling 0.015 of it, 212.24 N: F_max = 0.3 × (6086.77 − 48.05)/0.932075
@@ -272,12 +273,7 @@ fn regeneration_on_the_rear_axle_is_capped_by_its_load_under_braking() {
         ..SimOptions::default()
     };
     let free = simulate_summary(&v, &us06, &opts).unwrap();
-    v.axles = Some(Axles {
-        driven: DrivenAxle::Rear,
-        wheelbase_m: 2.65,
-        cg_to_front_axle_m: 1.14,
-        cg_height_m: 0.6,
-    });
+    v.axles = Some(pickup_rear_axle());
     let held = simulate_summary(&v, &us06, &opts).unwrap();
     assert!(held.time_at_adhesion_limit_s > 0.0);
     assert!(held.energy.friction_brake_kwh > free.energy.friction_brake_kwh + 0.01);
