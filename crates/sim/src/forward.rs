@@ -1328,3 +1328,35 @@ fn run_in<const EXT: bool>(
         time_outside_2kmh_s: acc.t_out,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sample_is_split_into_steps_of_at_most_the_solver_s() {
+        // 0.1 s steps: a 1 s sample is 10, a 0.25 s one 3, and one a hair over 1 s still 10.
+        assert_eq!(substeps(0.1, 0.0, 1.0, false, 0.0), 10);
+        assert_eq!(substeps(0.1, 0.0, 0.25, false, 0.0), 3);
+        assert_eq!(substeps(0.1, 0.0, 1.0 + 1e-12, false, 0.0), 10);
+        // Standing still, or no step set: one.
+        assert_eq!(substeps(0.1, 0.0, 1.0, true, 0.0), 1);
+        assert_eq!(substeps(0.0, 0.0, 1.0, false, 0.0), 1);
+        // Adaptive, 250 W a step: 1000 W of change is 4 steps, 200 W one, 5000 W capped at 10.
+        assert_eq!(substeps(0.1, 250.0, 1.0, false, 1000.0), 4);
+        assert_eq!(substeps(0.1, 250.0, 1.0, false, 200.0), 1);
+        assert_eq!(substeps(0.1, 250.0, 1.0, false, 5000.0), 10);
+    }
+
+    #[test]
+    fn the_demand_at_a_sample_s_ends_is_inertia_plus_road_load_times_speed() {
+        // The study's 1450 kg (δ = 1) from 10 to 12 m/s in 1 s: 2900 N to accelerate; road
+        // load ½·1.206·0.4313·2.3·v² + 0.015·1450·9.80665 = 0.598170·v² + 213.2946 N.
+        // At 10 m/s: (2900 + 59.817 + 213.295) × 10 = 31 731.12 W; at 12 m/s: (2900 + 86.136
+        // + 213.295) × 12 = 38 393.17 W.
+        let pt = Powertrain::new(&Vehicle::default_study(), 2, true, 0.5);
+        let (p0, p1) = demand_w(&pt, 10.0, 12.0, 1.0, 0.0);
+        assert!((p0 - 31_731.116).abs() < 1e-2, "{p0}");
+        assert!((p1 - 38_393.173).abs() < 1e-2, "{p1}");
+    }
+}

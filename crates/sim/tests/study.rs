@@ -142,6 +142,20 @@ fn energy_balance_closes_with_driveline_drag() {
 }
 
 #[test]
+fn energy_balance_closes_on_grades_in_sub_steps() {
+    // 0.1 s sub-steps: each term is a power times the sub-step, the grade's too.
+    let mut v = Vehicle::default_study();
+    v.solver.max_step_s = 0.1;
+    for grade in [0.03, -0.03] {
+        let mut c = Cycle::load("udds").unwrap();
+        c.grade = Some(vec![grade; c.time_s.len()]);
+        let s = simulate_summary(&v, &c, &SimOptions::default()).unwrap();
+        assert!(s.energy.grade_kwh.abs() > 0.1, "{}", s.energy.grade_kwh);
+        closes(&s);
+    }
+}
+
+#[test]
 fn a_driver_of_unbounded_gain_lands_on_the_cycle_despite_driveline_drag() {
     // The pedal solves the step's dynamics for the cycle's speed (backward Euler on the
     // driver's own plant model): with a gain far past any error, and a cycle that asks for no
