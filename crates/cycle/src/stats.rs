@@ -1811,4 +1811,27 @@ mod tests {
         assert!(stop_starts(&[0.0, 2.0, 2.4, 3.4], &v, &th).is_empty());
         assert_eq!(stop_starts(&[0.0, 2.0, 2.6, 3.6], &v, &th), [1]);
     }
+
+    #[test]
+    fn two_samples_can_end_in_a_stop() {
+        // 18 km/h, then 0 ten seconds later: the line is below 1 km/h (0.2778 m/s) for the
+        // last 10 × 0.2778/5 = 0.56 s, short of 2 s: no stop. A hundred seconds later: 5.6 s
+        // below it at the end, a stop, and the one micro-trip ends in it.
+        let th = Thresholds::default();
+        let c = cut(&[0.0, 10.0], &[5.0, 0.0], &th);
+        assert!(c.stops.is_empty());
+        assert!(!c.spans[0].ends_in_stop);
+        let c = cut(&[0.0, 100.0], &[5.0, 0.0], &th);
+        assert_eq!(c.stops, [1]);
+        assert_eq!(c.spans.len(), 1);
+        assert!(c.spans[0].ends_in_stop);
+    }
+
+    #[test]
+    fn the_step_range_is_the_shortest_and_longest_interval() {
+        let c = Cycle::new("uneven", vec![0.0, 0.5, 2.0, 3.0], vec![0.0, 1.0, 2.0, 0.0]).unwrap();
+        assert_eq!(step_range(&c), (0.5, 1.5));
+        let s = stats(&c, &StatsOptions::default()).unwrap();
+        assert_eq!((s.step_min_s, s.step_max_s), (0.5, 1.5));
+    }
 }
