@@ -184,6 +184,45 @@ fn gentle_braking_is_not_at_the_regeneration_limit() {
 }
 
 #[test]
+fn the_first_record_is_the_state_the_run_starts_from() {
+    // A cycle that starts at 36 km/h: 10 m/s in 2nd (6.745 overall, 0.34 m wheels) is
+    // 10 / 0.34 × 6.745 = 198.38 rad/s, 1894.41 rpm; the pack at rest at 95 %, 96 V.
+    let c = Cycle::new("rolling start", vec![0.0, 1.0], vec![10.0, 10.0]).unwrap();
+    let opts = SimOptions {
+        record_steps: true,
+        ..SimOptions::default()
+    };
+    let r = drivecycle_sim::simulate(&Vehicle::default_study(), &c, &opts).unwrap();
+    let first = &r.steps[0];
+    assert_eq!((first.time_s, first.gear), (0.0, 2));
+    assert!((first.speed_kmh - 36.0).abs() < 1e-12);
+    assert!(
+        (first.motor_speed_rpm - 1894.412).abs() < 1e-3,
+        "{}",
+        first.motor_speed_rpm
+    );
+    assert_eq!(first.soc_pct, 95.0);
+    assert_eq!(
+        (first.terminal_voltage_v, first.open_circuit_voltage_v),
+        (96.0, 96.0)
+    );
+    assert_eq!(first.cell_temperature_c, 25.0);
+}
+
+#[test]
+fn the_cycle_distance_is_the_trace_s() {
+    // UDDS is 7.45 mi = 11.99 km (EPA); the summary's cycle distance is the trace's own.
+    let c = Cycle::load("udds").unwrap();
+    let s = simulate_summary(&Vehicle::default_study(), &c, &SimOptions::default()).unwrap();
+    assert!(
+        (s.cycle_distance_km - 11.99).abs() < 0.01,
+        "{}",
+        s.cycle_distance_km
+    );
+    assert!((s.cycle_distance_km - c.distance_m() / 1000.0).abs() < 1e-12);
+}
+
+#[test]
 fn standstill_draws_only_aux_and_constant_loss() {
     let c = Cycle::new("parked", (0..=100).map(f64::from).collect(), vec![0.0; 101]).unwrap();
     let s = simulate_summary(&Vehicle::default_study(), &c, &SimOptions::default()).unwrap();
