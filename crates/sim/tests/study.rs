@@ -185,17 +185,18 @@ fn gentle_braking_is_not_at_the_regeneration_limit() {
 
 #[test]
 fn the_first_record_is_the_state_the_run_starts_from() {
-    // A cycle that starts at 36 km/h: 10 m/s in 2nd (6.745 overall, 0.34 m wheels) is
+    // A cycle that starts at 36 km/h, 5 s in: 10 m/s in 2nd (6.745 overall, 0.34 m wheels) is
     // 10 / 0.34 × 6.745 = 198.38 rad/s, 1894.41 rpm; the pack at rest at 95 %, 96 V.
-    let c = Cycle::new("rolling start", vec![0.0, 1.0], vec![10.0, 10.0]).unwrap();
+    let c = Cycle::new("rolling start", vec![5.0, 6.0], vec![10.0, 10.0]).unwrap();
     let opts = SimOptions {
         record_steps: true,
         ..SimOptions::default()
     };
     let r = drivecycle_sim::simulate(&Vehicle::default_study(), &c, &opts).unwrap();
     let first = &r.steps[0];
-    assert_eq!((first.time_s, first.gear), (0.0, 2));
+    assert_eq!((first.time_s, first.gear), (5.0, 2));
     assert!((first.speed_kmh - 36.0).abs() < 1e-12);
+    assert!((first.target_speed_kmh - 36.0).abs() < 1e-12);
     assert!(
         (first.motor_speed_rpm - 1894.412).abs() < 1e-3,
         "{}",
