@@ -1597,6 +1597,15 @@ mod tests {
             verdict(many.validate()),
             "SAFD bins 1000 × 1001 are more than a million; use wider steps"
         );
+        // Exactly a million, 8000 speed bins × 125 (K = 62), is allowed.
+        let million = SafdBins {
+            speed_step_kmh: 0.1,
+            speed_max_kmh: 800.0,
+            accel_step_mps2: 0.01,
+            accel_max_mps2: 0.62,
+        };
+        assert_eq!(million.grid().len(), 1_000_000);
+        assert_eq!(verdict(million.validate()), "ok");
         // 1000 × 999 (K = 499): 999 000, allowed.
         assert_eq!(
             verdict(
