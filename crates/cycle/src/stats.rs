@@ -1779,6 +1779,8 @@ mod tests {
     fn rde_rpa_sums_the_inner_1_hz_samples_of_the_slice() {
         // 0, 1, 2 m/s at 1 s: one inner sample, v = 1 m/s, a = (2 − 0)/2 = 1 m/s²: 1 m²/s².
         assert_eq!(rde_rpa_m2ps2(&[0.0, 1.0, 2.0], &[0.0, 1.0, 2.0], 0, 2), 1.0);
+        // An acceleration of exactly 0.1 m/s² is not above the RDE's 0.1: nothing.
+        assert_eq!(rde_rpa_m2ps2(&[0.0, 1.0, 2.0], &[0.0, 0.1, 0.2], 0, 2), 0.0);
         // Two samples have no inner one.
         assert_eq!(rde_rpa_m2ps2(&[0.0, 1.0], &[0.0, 1.0], 0, 1), 0.0);
         // Samples 2..=5 of 0, 0, 0, 1, 2, 3 m/s: inner samples at 3 s (v 1, a 1) and 4 s (v 2,
