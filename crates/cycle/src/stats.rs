@@ -1809,6 +1809,11 @@ mod tests {
         let t = [0.0, 1.0, 2.0, 3.0, 4.0];
         let v = [1.0, th.idle_mps(), 0.0, 0.0, 1.0];
         assert_eq!(stop_starts(&t, &v, &th), [2]);
+        // A sample at it between two idle runs ends the first: two stops, 2.278 s each (from
+        // 0.722 s to 3 s, from 3 s to 5.278 s), not one.
+        let t = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let v = [1.0, 0.0, 0.0, th.idle_mps(), 0.0, 0.0, 1.0];
+        assert_eq!(stop_starts(&t, &v, &th), [1, 4]);
     }
 
     #[test]
