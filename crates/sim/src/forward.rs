@@ -1003,9 +1003,9 @@ fn substeps(max_step_s: f64, power_step_w: f64, dt: f64, at_rest: bool, p_change
 /// The wheel power the trace asks for at the two ends of a sample from `from` to `goal` m/s
 /// over `dt` s, at its one acceleration (the trace is linear between samples), W.
 #[inline]
-fn demand_w(pt: &Powertrain, from: f64, goal: f64, dt: f64, grade: f64) -> (f64, f64) {
-    let f_acc = pt.inertial_mass_kg * (goal - from) / dt;
-    let p = |v: f64| (f_acc + pt.body.road_load(v, grade, true).total_n()) * v;
+fn demand_w(body: &Body, m_i: f64, from: f64, goal: f64, dt: f64, grade: f64) -> (f64, f64) {
+    let f_acc = m_i * (goal - from) / dt;
+    let p = |v: f64| (f_acc + body.road_load(v, grade, true).total_n()) * v;
     (p(from), p(goal))
 }
 
@@ -1096,15 +1096,34 @@ fn run_in<const EXT: bool>(
     let grades = cycle.grade.as_deref();
     let n = t.len();
 
-    // The highest traction and braking power the trace asks for, W (adaptive sub-steps).
+    // ½·C_d·A·ρ over sample k at its mean altitude, when the trace sets the density.
+    let sample_aero = |k: usize| -> Option<f64> {
+        let alt = altitudes?;
+        let (a, b) = (alt.get(k)?, alt.get(k + 1)?);
+        Some(half_cda * air_density_kg_m3(0.5 * (a + b), v.ambient.temperature_c))
+    };
+
+    // The highest traction and braking power the trace asks for, W (adaptive sub-steps), with
+    // each sample's road load as the step loop will have it.
     let mut peak_w = (0.0f64, 0.0f64);
     let demand: Vec<(f64, f64)> = if power_step_w > 0.0 {
+        let mut body = pt.body;
         (0..n - 1)
             .map(|k| {
                 let grade = grades
                     .and_then(|g| g.get(k).copied())
                     .unwrap_or(pt.body.default_grade);
-                let (p0, p1) = demand_w(&pt, target[k], target[k + 1], t[k + 1] - t[k], grade);
+                if let Some(aero) = sample_aero(k) {
+                    body.aero_n_per_mps2 = aero;
+                }
+                let (p0, p1) = demand_w(
+                    &body,
+                    pt.inertial_mass_kg,
+                    target[k],
+                    target[k + 1],
+                    t[k + 1] - t[k],
+                    grade,
+                );
                 // Only compared against below, so the sign of a zero does not matter.
                 raise(&mut peak_w.0, p0);
                 raise(&mut peak_w.0, p1);
@@ -1144,11 +1163,8 @@ fn run_in<const EXT: bool>(
         let grade = grades
             .and_then(|g| g.get(k).copied())
             .unwrap_or(pt.body.default_grade);
-        if let Some(alt) = altitudes {
-            if let (Some(a), Some(b)) = (alt.get(k), alt.get(k + 1)) {
-                pt.body.aero_n_per_mps2 =
-                    half_cda * air_density_kg_m3(0.5 * (a + b), v.ambient.temperature_c);
-            }
+        if let Some(aero) = sample_aero(k) {
+            pt.body.aero_n_per_mps2 = aero;
         }
         let at_rest = speed <= 0.0 && from <= 0.0 && goal <= 0.0 && grade >= 0.0;
         let (p_change_w, step_w) = if power_step_w > 0.0 && !at_rest {
@@ -1355,7 +1371,7 @@ mod tests {
         // At 10 m/s: (2900 + 59.817 + 213.295) × 10 = 31 731.12 W; at 12 m/s: (2900 + 86.136
         // + 213.295) × 12 = 38 393.17 W.
         let pt = Powertrain::new(&Vehicle::default_study(), 2, true, 0.5);
-        let (p0, p1) = demand_w(&pt, 10.0, 12.0, 1.0, 0.0);
+        let (p0, p1) = demand_w(&pt.body, pt.inertial_mass_kg, 10.0, 12.0, 1.0, 0.0);
         assert!((p0 - 31_731.116).abs() < 1e-2, "{p0}");
         assert!((p1 - 38_393.173).abs() < 1e-2, "{p1}");
     }

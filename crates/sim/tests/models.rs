@@ -170,8 +170,8 @@ fn air_density_follows_the_standard_atmosphere() {
     let ratio = high / base;
     assert!((ratio - 0.983_652 / 1.206).abs() < 2e-3, "{ratio}");
     // The trace's own altitude, 1400 m at every sample, in place of the file's: the same
-    // density, so the same aero energy (within 10⁻³: the adaptive sub-steps are chosen from
-    // the demand at the file's altitude).
+    // density, so the same aero energy (the adaptive sub-steps too are chosen from the demand
+    // at the trace's altitude).
     v.ambient.altitude_m = 0.0;
     let mut hwfet = Cycle::load("hwfet").unwrap();
     hwfet.altitude_m = Some(vec![1400.0; hwfet.time_s.len()]);
@@ -179,7 +179,7 @@ fn air_density_follows_the_standard_atmosphere() {
         .unwrap()
         .energy
         .aero_kwh;
-    assert!((traced - high).abs() < 1e-3 * high, "{traced} vs {high}");
+    assert!((traced - high).abs() < 1e-12 * high, "{traced} vs {high}");
 }
 
 #[test]
