@@ -1000,6 +1000,17 @@ fn substeps(max_step_s: f64, power_step_w: f64, dt: f64, at_rest: bool, p_change
     }
 }
 
+/// The power step of a sample whose demand runs from `p0` to `p1` W in a cycle whose highest
+/// traction and braking demands are `peak_w`: peaks need the fine steps, energy does not (a
+/// step's mean power is second-order accurate), so away from the cycle's peak demand of the
+/// sign (within 70 % of it) the steps are 8× coarser.
+#[inline]
+fn power_step_near(p0: f64, p1: f64, peak_w: (f64, f64), power_step_w: f64) -> f64 {
+    let near_peak = p0.max(p1) >= 0.7 * peak_w.0 || p0.min(p1) <= 0.7 * peak_w.1;
+    let coarse = if near_peak { 1.0 } else { 8.0 };
+    power_step_w * coarse
+}
+
 /// The wheel power the trace asks for at the two ends of a sample from `from` to `goal` m/s
 /// over `dt` s, at its one acceleration (the trace is linear between samples), W.
 #[inline]
@@ -1169,11 +1180,10 @@ fn run_in<const EXT: bool>(
         let at_rest = speed <= 0.0 && from <= 0.0 && goal <= 0.0 && grade >= 0.0;
         let (p_change_w, step_w) = if power_step_w > 0.0 && !at_rest {
             let (p0, p1) = demand[k];
-            // Peaks need the fine steps, energy does not (a step's mean power is second-order
-            // accurate): away from the cycle's peak demand of the sign, steps 8× coarser.
-            let near_peak = p0.max(p1) >= 0.7 * peak_w.0 || p0.min(p1) <= 0.7 * peak_w.1;
-            let coarse = if near_peak { 1.0 } else { 8.0 };
-            ((p1 - p0).abs(), power_step_w * coarse)
+            (
+                (p1 - p0).abs(),
+                power_step_near(p0, p1, peak_w, power_step_w),
+            )
         } else {
             (0.0, power_step_w)
         };
@@ -1362,6 +1372,80 @@ mod tests {
         assert_eq!(substeps(0.1, 250.0, 1.0, false, 1000.0), 4);
         assert_eq!(substeps(0.1, 250.0, 1.0, false, 200.0), 1);
         assert_eq!(substeps(0.1, 250.0, 1.0, false, 5000.0), 10);
+    }
+
+    #[test]
+    fn samples_away_from_the_cycle_s_peak_demand_take_steps_eight_times_coarser() {
+        // Peaks of 10 kW traction and 8 kW braking, 250 W steps: 70 % of them is 7 kW and
+        // −5.6 kW. A sample reaching 7.5 kW, or one at −6 kW, is near a peak (250 W); one from
+        // 1 to 2 kW, or from −5 to −1 kW, is not (2 000 W). Exactly at 7 kW counts as near.
+        let peak = (10_000.0, -8_000.0);
+        assert_eq!(power_step_near(6_000.0, 7_500.0, peak, 250.0), 250.0);
+        assert_eq!(power_step_near(-6_000.0, -1_000.0, peak, 250.0), 250.0);
+        assert_eq!(power_step_near(7_000.0, 0.0, peak, 250.0), 250.0);
+        assert_eq!(power_step_near(1_000.0, 2_000.0, peak, 250.0), 2_000.0);
+        assert_eq!(power_step_near(-5_000.0, -1_000.0, peak, 250.0), 2_000.0);
+    }
+
+    /// The study vehicle's powertrain in 2nd gear and a step from `speed` m/s over 1 s.
+    fn stopping(speed: f64) -> (Powertrain, Dynamics) {
+        let pt = Powertrain::new(&Vehicle::default_study(), 2, true, 0.5);
+        let d = Dynamics {
+            speed,
+            h: 1.0 / pt.inertial_mass_kg,
+            drag_n: 0.0,
+            road_n: 0.0,
+            dl: pt.dl,
+        };
+        (pt, d)
+    }
+
+    #[test]
+    fn a_step_that_would_end_below_zero_stops_at_zero_taking_the_force_from_the_brakes_first() {
+        // Ending at −0.5 m/s after 1 s takes 0.5 × m_i N too much braking (m_i = 1450 kg with
+        // the study's δ = 1: 725 N). With 1 000 N of friction, it comes off the friction
+        // brakes (275 N left) and the 213.3 N of rolling resistance stays.
+        let (pt, d) = stopping(1.0);
+        let m = pt.inertial_mass_kg;
+        assert_eq!(m, 1450.0);
+        let mut a = Actuation {
+            v_next: -0.5,
+            friction_n: 1_000.0,
+            ..Actuation::default()
+        };
+        let rolling = pt.brakes_step(&mut a, 213.3, 1.0, &d);
+        assert_eq!(a.v_next, 0.0);
+        assert!((a.friction_n - 275.0).abs() < 1e-9, "{}", a.friction_n);
+        assert_eq!(rolling, 213.3);
+        // With 300 N of friction: 300 N off the brakes, then 213.3 N off the rolling
+        // resistance, and the 211.7 N still over becomes a negative friction force (what holds
+        // the vehicle at rest against the rest of the step's forces).
+        let mut a = Actuation {
+            v_next: -0.5,
+            friction_n: 300.0,
+            ..Actuation::default()
+        };
+        let rolling = pt.brakes_step(&mut a, 213.3, 1.0, &d);
+        assert_eq!(rolling, 0.0);
+        assert!((a.friction_n + 211.7).abs() < 1e-9, "{}", a.friction_n);
+        // A negative friction force is not taken from: 213.3 N off the rolling resistance and
+        // the 511.7 N left added to it, −10 − 511.7 = −521.7 N.
+        let mut a = Actuation {
+            v_next: -0.5,
+            friction_n: -10.0,
+            ..Actuation::default()
+        };
+        let rolling = pt.brakes_step(&mut a, 213.3, 1.0, &d);
+        assert_eq!(rolling, 0.0);
+        assert!((a.friction_n + 521.7).abs() < 1e-9, "{}", a.friction_n);
+        // Ending at or above zero, nothing changes.
+        let mut a = Actuation {
+            v_next: 0.2,
+            friction_n: 300.0,
+            ..Actuation::default()
+        };
+        assert_eq!(pt.brakes_step(&mut a, 213.3, 1.0, &d), 213.3);
+        assert_eq!((a.v_next, a.friction_n), (0.2, 300.0));
     }
 
     #[test]

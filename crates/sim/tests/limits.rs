@@ -208,8 +208,27 @@ fn downhill_over_top_speed_is_held_by_the_friction_brakes_when_enforced() {
         gear: Some(2),
         ..SimOptions::default()
     };
-    let rep = simulate_summary(&study(LimitMode::Report), &c, &opts).unwrap();
+    let rep = simulate(
+        &study(LimitMode::Report),
+        &c,
+        &SimOptions {
+            record_steps: true,
+            ..opts.clone()
+        },
+    )
+    .unwrap();
+    // The time over is that of the steps over 6000 rpm, counted from the first step past it
+    // (gravity adds about 0.2 km/h, 10 rpm, a second: a limit widened by 1 rad/s = 9.5 rpm
+    // rather than by its rounding factor would miss a step).
+    let over: f64 = rep
+        .steps
+        .windows(2)
+        .filter(|w| w[1].motor_speed_rpm > 6000.0)
+        .map(|w| w[1].time_s - w[0].time_s)
+        .sum();
+    let rep = rep.summary;
     assert!(rep.time_over_motor_speed_limit_s > 10.0);
+    assert!((rep.time_over_motor_speed_limit_s - over).abs() < 1e-9);
     assert!(
         rep.max_motor_speed_rpm > 6100.0,
         "{}",
@@ -264,4 +283,60 @@ fn constant_loss_at_standstill_is_a_setting() {
         ((saved_kwh - want_kwh) / want_kwh).abs() < 1e-9,
         "{saved_kwh} vs {want_kwh} ({standing_s} s standing)"
     );
+}
+
+#[test]
+fn the_time_over_each_reported_limit_is_the_time_of_the_steps_over_it() {
+    // Reported battery limits set under the run's own peaks by less than a unit (0.4 A,
+    // 0.5 W), so a limit widened by adding rather than by its rounding factor
+    // would miss the steps between it and the peak. The summary's time over each limit is
+    // the sum of the sample steps (one step a sample for the study vehicle) over it.
+    let c = cycle("us06");
+    let opts = SimOptions {
+        regen_share: Some(0.8),
+        record_steps: true,
+        ..SimOptions::default()
+    };
+    let free = simulate(&study(LimitMode::Report), &c, &opts).unwrap();
+    let fold = |f: &dyn Fn(&drivecycle_sim::Step) -> f64| {
+        free.steps.iter().map(f).fold(f64::NEG_INFINITY, f64::max)
+    };
+    let i_dis = fold(&|s| s.current_a) - 0.4;
+    let i_chg = fold(&|s| -s.current_a) - 0.4;
+    let p_dis_kw = fold(&|s| s.battery_power_kw) - 0.0005;
+    let p_chg_kw = fold(&|s| -s.battery_power_kw) - 0.0005;
+    assert!(i_dis > 100.0 && i_chg > 100.0 && p_dis_kw > 20.0 && p_chg_kw > 10.0);
+
+    let mut v = study(LimitMode::Report);
+    let cells = v.battery.cells.as_mut().unwrap();
+    let parallel = f64::from(cells.parallel);
+    cells.max_discharge_current_a = i_dis / parallel;
+    cells.max_charge_current_a = i_chg / parallel;
+    v.limits.max_discharge_power_kw = Some(p_dis_kw);
+    v.limits.max_charge_power_kw = Some(p_chg_kw);
+    let r = simulate(&v, &c, &opts).unwrap();
+    let s = &r.summary;
+    let over = |f: &dyn Fn(&drivecycle_sim::Step) -> bool| -> f64 {
+        r.steps
+            .windows(2)
+            .filter(|w| f(&w[1]))
+            .map(|w| w[1].time_s - w[0].time_s)
+            .sum()
+    };
+    let want = [
+        over(&|st| st.current_a > i_dis),
+        over(&|st| -st.current_a > i_chg),
+        over(&|st| st.battery_power_kw > p_dis_kw),
+        over(&|st| -st.battery_power_kw > p_chg_kw),
+    ];
+    let got = [
+        s.time_over_current_limit_s,
+        s.time_over_charge_current_limit_s,
+        s.time_over_discharge_power_limit_s,
+        s.time_over_charge_power_limit_s,
+    ];
+    for (w, g) in want.iter().zip(&got) {
+        assert!(*w >= 1.0, "{want:?}");
+        assert!((w - g).abs() < 1e-9, "{want:?} against {got:?}");
+    }
 }

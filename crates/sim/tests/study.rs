@@ -319,6 +319,17 @@ fn soc_never_leaves_its_window_when_the_pack_runs_flat() {
     assert_eq!(r.summary.soc_final_pct, 5.0);
     // After that the motor has no power: the vehicle falls behind the cycle.
     assert!(r.summary.time_outside_2kmh_s > 100.0);
+    // It is the time of the steps more than 2 km/h off the trace (one step a sample), which
+    // the vehicle falling further behind passes through every size of.
+    let off = |lo: f64, hi: f64| -> f64 {
+        r.steps
+            .windows(2)
+            .filter(|w| (lo..hi).contains(&(w[1].target_speed_kmh - w[1].speed_kmh).abs()))
+            .map(|w| w[1].time_s - w[0].time_s)
+            .sum()
+    };
+    assert!(off(2.0 + 1e-9, 7.0) > 10.0);
+    assert!((r.summary.time_outside_2kmh_s - off(2.0 + 1e-12, f64::INFINITY)).abs() < 1e-9);
     assert!(r.summary.time_battery_limited_s > 0.0);
     let after: Vec<_> = r
         .steps
@@ -499,4 +510,33 @@ fn minimum_motor_loss_is_the_constant_loss_section_4_7() {
             s.min_motor_loss_kw
         );
     }
+}
+
+#[test]
+fn a_pack_running_flat_inside_a_sample_is_flat_at_the_sub_step_it_ran_out() {
+    // 10 s at a steady 5 m/s in 0.1 s sub-steps, with 0.018 % of 200 A·h (130 A·s) above the
+    // floor: about 2.5 kW (road load 228 N × 5 m/s, 600 W constant loss, 600 W aux) is ~26 A
+    // at 96 V, so the pack runs flat about 5 s in, inside the one sample. The time is that of
+    // the sub-step, as in the same cycle sampled every 0.1 s without sub-steps.
+    let mut v = Vehicle::default_study();
+    v.battery.soc_start_pct = v.battery.soc_min_pct + 0.018;
+    v.solver.max_step_s = 0.1;
+    v.solver.power_step_kw = 0.0;
+    let coarse = Cycle::new("steady", vec![0.0, 10.0], vec![5.0, 5.0]).unwrap();
+    let t = simulate_summary(&v, &coarse, &SimOptions::default())
+        .unwrap()
+        .depleted_at_s
+        .expect("the pack runs flat");
+    assert!((3.0..7.0).contains(&t), "{t}");
+    let fine = Cycle::new(
+        "steady",
+        (0..=100).map(|i| f64::from(i) / 10.0).collect(),
+        vec![5.0; 101],
+    )
+    .unwrap();
+    let t_fine = simulate_summary(&v, &fine, &SimOptions::default())
+        .unwrap()
+        .depleted_at_s
+        .unwrap();
+    assert!((t - t_fine).abs() < 1e-6, "{t} against {t_fine}");
 }
