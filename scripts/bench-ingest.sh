@@ -109,7 +109,7 @@ GLIBC_TUNABLES=glibc.malloc.hugetlb=1 ULOG_BENCH_FILES="$sample:$big" ULOG_BENCH
 
 echo "== every-field decode against pyulog's full decode (pyulog decodes every field): wall, CPU"
 for name in "$(basename "$sample")" big.ulg; do
-    for what in "every field" "every field (THP)"; do
+    for what in "every field" "every field, 1 thread" "every field (THP)"; do
         theirs=$(awk -F'\t' -v n="$name" '$1 == n && $2 == "full decode" {print $3, $4}' "$out/pyulog.tsv")
         ours=$(awk -v n="$name: full decode + $what" 'index($0, "| " n " ") == 1 {print $(NF-2), $NF; exit}' "$out/ours.txt")
         [ -n "$theirs" ] && [ -n "$ours" ] && awk -v t="$theirs" -v o="$ours" -v n="$name, $what" \

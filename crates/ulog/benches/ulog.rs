@@ -1,9 +1,9 @@
 //! ULog read speed, this crate beside yule_log 0.4, on the files in `ULOG_BENCH_FILES`
 //! (colon-separated; default: the largest shared log). `scripts/bench-ingest.sh` runs it next
 //! to pyulog. Each figure is the best of several runs over a memory-mapped file already in the
-//! page cache (best-of, because the machine is shared): wall time, and the thread's CPU time
-//! (kernel time included: page faults on fresh memory count), which a loaded machine inflates
-//! far less.
+//! page cache (best-of, because the machine is shared): wall time, and the process's CPU time
+//! (every thread's, kernel time included: page faults on fresh memory count), which a loaded
+//! machine inflates far less.
 
 use std::time::{Duration, Instant};
 
@@ -15,14 +15,14 @@ const GPS_TOPICS: [&str; 3] = [
     "vehicle_global_position",
 ];
 
-/// CPU time of this thread.
-fn thread_cpu() -> Duration {
+/// CPU time of this process, all threads.
+fn process_cpu() -> Duration {
     let mut ts = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,
     };
     // SAFETY: `ts` is a valid timespec for the call to fill.
-    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
     Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
 }
 
@@ -32,19 +32,20 @@ fn best<T>(mut f: impl FnMut() -> T) -> (Duration, Duration) {
     let start = Instant::now();
     let mut runs = 0;
     while runs < 3 || (start.elapsed() < Duration::from_secs(2) && runs < 200) {
-        let (t, c) = (Instant::now(), thread_cpu());
+        let (t, c) = (Instant::now(), process_cpu());
         std::hint::black_box(f());
         wall = wall.min(t.elapsed());
-        cpu = cpu.min(thread_cpu().saturating_sub(c));
+        cpu = cpu.min(process_cpu().saturating_sub(c));
         runs += 1;
     }
     (wall, cpu)
 }
 
 /// Decodes every field of every sample into typed columns, as pyulog's `ULog` does into NumPy
-/// arrays of the fields' types: the like-for-like comparison with pyulog.
-fn every_field(u: &Ulog) -> usize {
-    let cols = u.columns();
+/// arrays of the fields' types: the like-for-like comparison with pyulog. On `threads`
+/// threads, or as many as [`Ulog::columns`] takes.
+fn every_field(u: &Ulog, threads: Option<usize>) -> usize {
+    let cols = threads.map_or_else(|| u.columns(), |n| u.columns_on(n));
     std::hint::black_box(&cols);
     cols.iter().map(Vec::len).sum()
 }
@@ -159,7 +160,7 @@ fn main() {
             // the script's run under another allocator setting).
             let every = std::env::var("ULOG_BENCH_EVERY_FIELD").is_ok();
             let d = if every {
-                best(|| Ulog::parse(data, path).map(|u| every_field(&u)))
+                best(|| Ulog::parse(data, path).map(|u| every_field(&u, None)))
             } else {
                 best(|| Ulog::parse(data, path).map(|u| u.datasets.len()))
             };
@@ -182,7 +183,7 @@ fn main() {
             topics: TopicFilter::only(GPS_TOPICS),
         };
         let gps_samples = |u: Ulog<'_>| u.datasets.iter().map(|d| d.len()).sum::<usize>();
-        let rows: [(&str, &str, (Duration, Duration)); 8] = [
+        let rows: [(&str, &str, (Duration, Duration)); 9] = [
             (
                 "full decode",
                 "drivecycle",
@@ -191,7 +192,12 @@ fn main() {
             (
                 "full decode + every field",
                 "drivecycle",
-                best(|| Ulog::parse(data, path).map(|u| every_field(&u))),
+                best(|| Ulog::parse(data, path).map(|u| every_field(&u, None))),
+            ),
+            (
+                "full decode + every field, 1 thread",
+                "drivecycle",
+                best(|| Ulog::parse(data, path).map(|u| every_field(&u, Some(1)))),
             ),
             (
                 "full decode + every field as f64",

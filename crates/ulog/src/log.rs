@@ -135,6 +135,11 @@ impl<'a> Dataset<'a> {
         }
     }
 
+    /// Bytes of its samples' payloads.
+    fn bytes(&self) -> usize {
+        self.len().saturating_mul(self.layout.size)
+    }
+
     /// No samples.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
@@ -296,6 +301,14 @@ const COLUMN_BLOCK_BYTES: usize = 64 << 10;
 /// Bytes of input [`Ulog::columns`] decodes at a time: half an L2 cache (on the 110 MB
 /// benchmark log 64 KiB took 40 % more CPU time, 4 MiB 25 % more, one dataset at a time 2.6×).
 const COLUMN_WINDOW_BYTES: usize = 256 << 10;
+
+/// Sample bytes above which [`Ulog::columns`] decodes on several threads: below it, starting
+/// a thread (tens of µs) costs about what it saves.
+pub const PARALLEL_COLUMN_BYTES: usize = 1 << 20;
+
+/// The most threads [`Ulog::columns`] starts: the decode is bound by memory (page faults of
+/// the fresh columns, the input's cache misses), which a few cores saturate.
+const MAX_COLUMN_THREADS: usize = 4;
 
 /// How to read a log.
 #[derive(Debug, Clone, Default)]
@@ -677,47 +690,112 @@ impl<'a> Ulog<'a> {
     /// window of the input, every dataset's rows of one window before the next, so each part of
     /// the input is read from memory once (a dataset at a time, a large log's rows of one topic
     /// lie far apart and each costs a cache miss).
+    ///
+    /// A log with more than [`PARALLEL_COLUMN_BYTES`] of samples is decoded on up to
+    /// [`std::thread::available_parallelism`] threads, each taking a share of the datasets
+    /// (balanced by their bytes); [`Ulog::columns_on`] sets the number. The columns are the
+    /// same on any number of threads.
     pub fn columns(&self) -> Vec<Vec<Column>> {
-        let mut out: Vec<Vec<Column>> = Vec::with_capacity(self.datasets.len());
+        let threads = if self.sample_bytes() > PARALLEL_COLUMN_BYTES {
+            std::thread::available_parallelism().map_or(1, |n| n.get().min(MAX_COLUMN_THREADS))
+        } else {
+            1
+        };
+        self.columns_on(threads)
+    }
+
+    /// [`Ulog::columns`] on `threads` threads (0 or 1: the calling thread alone).
+    pub fn columns_on(&self, threads: usize) -> Vec<Vec<Column>> {
+        let all: Vec<usize> = (0..self.datasets.len()).collect();
+        if threads <= 1 || self.datasets.len() < 2 {
+            return self.columns_of(&all).into_iter().map(|(_, c)| c).collect();
+        }
+        // Largest first, each to the share with the fewest bytes so far.
+        let mut order = all;
+        order.sort_by_key(|&i| std::cmp::Reverse(self.datasets[i].bytes()));
+        let mut shares: Vec<(usize, Vec<usize>)> = vec![(0, Vec::new()); threads];
+        for i in order {
+            if let Some(share) = shares.iter_mut().min_by_key(|(bytes, _)| *bytes) {
+                share.0 += self.datasets[i].bytes();
+                share.1.push(i);
+            }
+        }
+        let mut out: Vec<Vec<Column>> = vec![Vec::new(); self.datasets.len()];
+        std::thread::scope(|scope| {
+            let running: Vec<_> = shares
+                .iter()
+                .skip(1)
+                .map(|(_, which)| scope.spawn(|| self.columns_of(which)))
+                .collect();
+            let mut place = |done: Vec<(usize, Vec<Column>)>| {
+                for (i, cols) in done {
+                    if let Some(slot) = out.get_mut(i) {
+                        *slot = cols;
+                    }
+                }
+            };
+            place(self.columns_of(&shares[0].1));
+            for r in running {
+                match r.join() {
+                    Ok(done) => place(done),
+                    Err(panic) => std::panic::resume_unwind(panic),
+                }
+            }
+        });
+        out
+    }
+
+    /// Bytes of sample payloads over all datasets.
+    fn sample_bytes(&self) -> usize {
+        self.datasets.iter().map(Dataset::bytes).sum()
+    }
+
+    /// The columns of the datasets `which` (indices into `datasets`), paired with their index.
+    fn columns_of(&self, which: &[usize]) -> Vec<(usize, Vec<Column>)> {
+        let mut out: Vec<(usize, Vec<Column>)> = Vec::with_capacity(which.len());
         let mut scattered = Vec::new();
-        for (i, d) in self.datasets.iter().enumerate() {
+        for &i in which {
+            let Some(d) = self.datasets.get(i) else {
+                continue;
+            };
             match &d.rows {
                 Rows::Borrowed { data, offsets } => {
-                    out.push(
+                    scattered.push((out.len(), *data, offsets.as_slice(), &d.layout.fields));
+                    out.push((
+                        i,
                         d.layout
                             .fields
                             .iter()
                             .map(|f| Column::with_capacity(f.ty, offsets.len()))
                             .collect(),
-                    );
-                    scattered.push((i, *data, offsets.as_slice()));
+                    ));
                 }
-                Rows::Owned { .. } => out.push(d.columns()),
+                Rows::Owned { .. } => out.push((i, d.columns())),
             }
         }
         let mut end = 0usize;
         while !scattered.is_empty() {
             let start = end;
             end = end.saturating_add(COLUMN_WINDOW_BYTES);
-            if let Some((_, data, _)) = scattered.first() {
+            if let Some((_, data, _, _)) = scattered.first() {
                 // One read per cache line in address order: the hardware prefetcher streams the
                 // window into cache, so the scattered reads below hit it (a third less CPU
                 // time on the 110 MB benchmark log).
                 let w = data.get(start..end.min(data.len())).unwrap_or_default();
                 std::hint::black_box(w.iter().step_by(64).fold(0u8, |a, &b| a ^ b));
             }
-            for (i, data, offsets) in &mut scattered {
+            for (slot, data, offsets, fields) in &mut scattered {
                 let k = offsets.partition_point(|&o| o < end);
                 let (now, rest) = offsets.split_at(k);
-                let (Some(cols), Some(d)) = (out.get_mut(*i), self.datasets.get(*i)) else {
+                let Some((_, cols)) = out.get_mut(*slot) else {
                     continue;
                 };
-                for (c, f) in cols.iter_mut().zip(&d.layout.fields) {
+                for (c, f) in cols.iter_mut().zip(fields.iter()) {
                     c.extend_from(Block::Scattered { data, offsets: now }, f.offset);
                 }
                 *offsets = rest;
             }
-            scattered.retain(|(_, _, o)| !o.is_empty());
+            scattered.retain(|(_, _, o, _)| !o.is_empty());
         }
         out
     }

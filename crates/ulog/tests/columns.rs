@@ -148,6 +148,16 @@ fn shared_logs_give_pyulogs_topics_and_every_value_equals_the_row_decode() {
         let values = check_against_rows(&log, &stem);
         let streamed = Ulog::read(&bytes[..], &stem, &ReadOptions::default()).unwrap();
         assert!(streamed.columns() == log.columns(), "{stem}: streamed");
+        // The same on any number of threads, in the datasets' order (the shares are balanced
+        // by bytes, so on three threads the largest dataset is decoded first, elsewhere).
+        let one = log.columns_on(1);
+        for threads in [2, 3, 7] {
+            assert!(log.columns_on(threads) == one, "{stem}: {threads} threads");
+            assert!(
+                streamed.columns_on(threads) == one,
+                "{stem}: streamed, {threads}"
+            );
+        }
 
         let summary = ["ref", "derived/ref"]
             .iter()
