@@ -1728,6 +1728,164 @@ mod tests {
         }
     }
 
+    /// A term that gives every cycle 1 Wh over 1 km (its value does not matter here).
+    struct Flat;
+    impl crate::PerKm for Flat {
+        fn over(&self, _: &Cycle) -> Result<(f64, f64), String> {
+            Ok((1.0, 1.0))
+        }
+    }
+
+    #[test]
+    fn more_candidates_are_joined_and_reranked_only_when_a_late_term_is_weighted() {
+        // top 5, rerank 50: no external term and no VSP weight, 5; the VSP weighted, 50; an
+        // external term weighted 0 (reported only), 5; weighted 1, 50. The search keeps four
+        // times as many (repeats in another order are dropped when joined), or four times the
+        // local search's starts when they are more: 30 starts, 120.
+        let mut o = BuildOptions {
+            top: 5,
+            rerank: 50,
+            starts: 30,
+            ..BuildOptions::default()
+        };
+        assert_eq!((rerank_n(&o), search_keep(&o)), (5, 20));
+        o.weights.set(crate::Param::Vsp, 1.0).unwrap();
+        assert_eq!((rerank_n(&o), search_keep(&o)), (50, 200));
+        o.weights.set(crate::Param::Vsp, 0.0).unwrap();
+        let term = |weight: f64| crate::ExternalTerm {
+            name: "flat".into(),
+            unit: "Wh/km".into(),
+            weight,
+            eval: std::sync::Arc::new(Flat),
+        };
+        o.external = Some(term(0.0));
+        assert_eq!(rerank_n(&o), 5);
+        o.external = Some(term(1.0));
+        assert_eq!(rerank_n(&o), 50);
+        o.external = None;
+        for (method, keep) in [
+            (Method::Local, 120),
+            (Method::Anneal, 120),
+            (Method::Random, 20),
+            (Method::Cluster, 20),
+        ] {
+            o.method = method;
+            assert_eq!(search_keep(&o), keep, "{method:?}");
+        }
+        // A top of 0 still ranks one.
+        o.top = 0;
+        o.method = Method::Random;
+        assert_eq!(rerank_n(&o), 1);
+    }
+
+    #[test]
+    fn a_duration_tolerance_is_a_fraction_between_0_and_1() {
+        for bad in [0.0, -0.1, 1.0, 1.5, f64::NAN, f64::INFINITY] {
+            let o = BuildOptions {
+                tolerance: bad,
+                ..BuildOptions::default()
+            };
+            assert!(check_options(&o).is_err(), "{bad}");
+        }
+        for good in [0.001, 0.05, 0.999] {
+            let o = BuildOptions {
+                tolerance: good,
+                ..BuildOptions::default()
+            };
+            assert!(check_options(&o).is_ok(), "{good}");
+        }
+    }
+
+    #[test]
+    fn the_search_ranks_every_candidate_of_its_range_once() {
+        // 5 000 candidates are three chunks of 2 048. Against one candidate at a time in index
+        // order (each from its own stream): the same kept best (score, index) pairs, the same
+        // rejected count and every candidate counted as done, for the whole range and for
+        // ranges that start inside a chunk; the logged search's checkpoints hold the best of
+        // the range's candidates below each.
+        let pop: Vec<Cycle> = ["udds", "kathmandu", "wltc2", "hwfet"]
+            .iter()
+            .map(|n| Cycle::load(n).unwrap())
+            .collect();
+        let n = 5_000;
+        let opts = BuildOptions {
+            candidates: n,
+            tolerance: 0.01,
+            top: 3,
+            ..BuildOptions::default()
+        };
+        let st = Setup::new(&pop, &opts).unwrap();
+        let pool = pool_for(&st, pop.len(), &opts, &mut Vec::new()).unwrap();
+        let scorer = Scorer::new(&st.pop_stats, &opts.weights);
+        let bins = opts.stats.safd.grid().len();
+        let keep = search_keep(&opts);
+        let base = ChaCha8Rng::seed_from_u64(opts.seed);
+        let mut sc = pool.scratch(bins);
+        let mut scored: Vec<(f64, u64)> = Vec::new();
+        let mut rejected_at = Vec::new();
+        for i in 0..n as u64 {
+            if pool.draw(&mut stream(&base, i), &mut sc) {
+                scored.push((pool.score(&scorer, &mut sc), i));
+            } else {
+                rejected_at.push(i);
+            }
+        }
+        scored.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        assert!(
+            rejected_at.len() > 100 && scored.len() > 100,
+            "{}",
+            rejected_at.len()
+        );
+        for range in [0..n, 1_000..n, 2_047..4_100] {
+            let within = |i: u64| range.contains(&(i as usize));
+            let want: Vec<(f64, u64)> = scored
+                .iter()
+                .copied()
+                .filter(|&(_, i)| within(i))
+                .take(keep)
+                .collect();
+            let want_rejected = rejected_at.iter().filter(|&&i| within(i)).count();
+            let done = AtomicUsize::new(0);
+            let got = search_in(&pool, &scorer, bins, &opts, range.clone(), &done);
+            assert_eq!(got.top.items, want, "{range:?}");
+            assert_eq!(got.rejected, want_rejected, "{range:?}");
+            assert_eq!(done.load(Ordering::Relaxed), range.len(), "{range:?}");
+            let (logged, log) = search_logged(&pool, &scorer, bins, &opts, range.clone(), &done);
+            assert_eq!(logged.top.items, want, "{range:?}");
+            assert_eq!(logged.rejected, want_rejected, "{range:?}");
+            assert!(!log.is_empty());
+            for c in &log {
+                let best = scored
+                    .iter()
+                    .find(|&&(_, i)| within(i) && (i as usize) < c.candidates)
+                    .map(|x| x.0);
+                assert_eq!(c.best_search_score, best, "{range:?} at {}", c.candidates);
+            }
+        }
+    }
+
+    #[test]
+    fn two_ranges_logs_merge_to_the_lower_best_at_each_checkpoint() {
+        let log = |v: &[(usize, Option<f64>)]| -> Vec<Checkpoint> {
+            v.iter()
+                .map(|&(candidates, best_search_score)| Checkpoint {
+                    candidates,
+                    best_search_score,
+                })
+                .collect()
+        };
+        let a = log(&[(10, Some(5.0)), (20, Some(3.0)), (30, None)]);
+        let b = log(&[(10, Some(4.0)), (20, None), (30, Some(7.0))]);
+        assert_eq!(
+            merge_logs(a.clone(), b.clone()),
+            log(&[(10, Some(4.0)), (20, Some(3.0)), (30, Some(7.0))])
+        );
+        assert_eq!(merge_logs(Vec::new(), b.clone()), b);
+        assert_eq!(merge_logs(a.clone(), Vec::new()), a);
+        // Logs of different checkpoints (other options) are not mixed: the first is kept.
+        assert_eq!(merge_logs(a.clone(), b[..2].to_vec()), a);
+    }
+
     #[test]
     fn a_method_s_name_is_its_command_line_and_json_name() {
         let all = [
