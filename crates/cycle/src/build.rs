@@ -1797,6 +1797,55 @@ mod tests {
     }
 
     #[test]
+    fn each_option_s_bound_is_checked_by_itself() {
+        let with = |f: &dyn Fn(&mut BuildOptions)| {
+            let mut o = BuildOptions::default();
+            f(&mut o);
+            check_options(&o).map_err(|e| e.to_string())
+        };
+        // Target duration: positive and finite.
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            let e = with(&|o| o.duration_s = Some(bad)).unwrap_err();
+            assert!(e.contains("target duration"), "{bad}: {e}");
+        }
+        assert!(with(&|o| o.duration_s = Some(1.0)).is_ok());
+        // The smallest group share that must be in the cycle: 0–100 % inclusive.
+        for bad in [-0.1, 100.1, f64::NAN, f64::INFINITY] {
+            let e = with(&|o| o.gates.min_group_share_pct = bad).unwrap_err();
+            assert!(e.contains("minimum group share"), "{bad}: {e}");
+        }
+        for good in [0.0, 100.0] {
+            assert!(
+                with(&|o| o.gates.min_group_share_pct = good).is_ok(),
+                "{good}"
+            );
+        }
+        // The deviation threshold: positive and finite.
+        for bad in [0.0, -5.0, f64::NAN, f64::INFINITY] {
+            let e = with(&|o| o.gates.max_deviation_pct = bad).unwrap_err();
+            assert!(e.contains("deviation threshold"), "{bad}: {e}");
+        }
+        assert!(with(&|o| o.gates.max_deviation_pct = 0.5).is_ok());
+        // No candidates is fine when whole cycles are offered.
+        assert!(with(&|o| o.candidates = 0).is_err());
+        let offered = Cycle::load("udds").unwrap();
+        assert!(with(&|o| {
+            o.candidates = 0;
+            o.offered = vec![offered.clone()];
+        })
+        .is_ok());
+        // A local search needs a start; clusters at least one.
+        assert!(with(&|o| {
+            o.method = Method::Local;
+            o.starts = 0;
+        })
+        .is_err());
+        assert!(with(&|o| o.starts = 0).is_ok());
+        assert!(with(&|o| o.clusters = Some(0)).is_err());
+        assert!(with(&|o| o.clusters = Some(1)).is_ok());
+    }
+
+    #[test]
     fn the_search_ranks_every_candidate_of_its_range_once() {
         // 5 000 candidates are three chunks of 2 048. Against one candidate at a time in index
         // order (each from its own stream): the same kept best (score, index) pairs, the same
