@@ -229,6 +229,17 @@ fn rear_axle_adhesion_caps_traction() {
         r.max_torque_nm
     );
     assert!(r.time_at_adhesion_limit_s > 0.0);
+    // With 10 N·m of driveline drag at the motor (10 × 6.745 / 0.34 = 198.38 N at the wheels)
+    // the tyres' force is capped the same, so the motor gives the drag on top:
+    // (1953.330 + 198.382) / (0.95 × 6.745 / 0.34) = 103.6451 + 10/0.95 = 114.1714 N·m.
+    let mut dragged = v.clone();
+    dragged.driveline.loss_torque_nm = 10.0;
+    let r = simulate_summary(&dragged, &us06, &SimOptions::default()).unwrap();
+    assert!(
+        (r.max_torque_nm - 114.171_45).abs() < 1e-4,
+        "{}",
+        r.max_torque_nm
+    );
     // Front drive: μ(W·b/L + F_roll·h/L)/(1 + μ·h/L) = 2289.714 N, 121.4939 N·m; all wheels:
     // μ·W = 4265.89 N, above the motor's 200 N·m (3769 N), so no cap.
     if let Some(ax) = v.axles.as_mut() {
@@ -292,6 +303,27 @@ fn regeneration_on_the_rear_axle_is_capped_by_its_load_under_braking() {
     // With the whole demand B asked of the motor, regeneration is min(B, μ(W·a/L − (B +
     // F_roll)·h/L)), largest where the two meet: B = μ(W·a/L − F_roll·h/L)/(1 + μ·h/L) = 0.3 ×
     // 6068.91 / 1.067925 = 1704.850 N, i.e. T = −1704.850 × 0.95 × 0.34 / 6.745 = −81.6407 N·m.
+    // Braking alone (30 m/s to rest at 3 m/s², so traction never nears its cap): the time at
+    // the adhesion limit is braking time, and the regenerative torque stops at the same cap.
+    let n = 11;
+    let stop = Cycle::new(
+        "stop",
+        (0..n).map(f64::from).collect(),
+        (0..n).map(|i| 30.0 - 3.0 * f64::from(i)).collect(),
+    )
+    .unwrap();
+    let braking = simulate_summary(&v, &stop, &opts).unwrap();
+    assert!(braking.max_torque_nm <= 0.0, "{}", braking.max_torque_nm);
+    assert!(
+        braking.time_at_adhesion_limit_s >= 5.0,
+        "{}",
+        braking.time_at_adhesion_limit_s
+    );
+    assert!(
+        braking.min_torque_nm >= -81.641,
+        "{}",
+        braking.min_torque_nm
+    );
     assert!(held.min_torque_nm >= -81.641, "{}", held.min_torque_nm);
     assert!(held.min_torque_nm < -81.0, "{}", held.min_torque_nm);
     assert!(free.min_torque_nm < -100.0, "{}", free.min_torque_nm);
