@@ -1936,6 +1936,28 @@ mod tests {
     }
 
     #[test]
+    fn a_snippet_goes_to_the_group_its_average_speed_falls_in() {
+        // Groups [0, 20), [20, 40), [40, 60] km/h: 10 km/h (2.78 m/s) in 0, 25 km/h in 1,
+        // exactly 40 km/h in 2 (each group is closed below), 70 km/h (past the range) in 2.
+        let info = |group: usize| crate::microtrip::GroupInfo {
+            group,
+            lo_kmh: 20.0 * group as f64,
+            hi_kmh: 20.0 * (group + 1) as f64,
+            microtrips: 1,
+            usable: 1,
+            duration_s: 1.0,
+            time_pct: 100.0 / 3.0,
+        };
+        let groups = Groups {
+            edges_kmh: vec![0.0, 20.0, 40.0, 60.0],
+            groups: (0..3).map(info).collect(),
+        };
+        for (kmh, want) in [(10.0, 0), (25.0, 1), (40.0, 2), (39.9, 1), (70.0, 2), (0.0, 0)] {
+            assert_eq!(group_of(&groups, kmh / KMH_PER_MPS), want, "{kmh} km/h");
+        }
+    }
+
+    #[test]
     fn a_method_s_name_is_its_command_line_and_json_name() {
         let all = [
             (Method::Random, "random"),
