@@ -1952,9 +1952,162 @@ mod tests {
             edges_kmh: vec![0.0, 20.0, 40.0, 60.0],
             groups: (0..3).map(info).collect(),
         };
-        for (kmh, want) in [(10.0, 0), (25.0, 1), (40.0, 2), (39.9, 1), (70.0, 2), (0.0, 0)] {
+        for (kmh, want) in [
+            (10.0, 0),
+            (25.0, 1),
+            (40.0, 2),
+            (39.9, 1),
+            (70.0, 2),
+            (0.0, 0),
+        ] {
             assert_eq!(group_of(&groups, kmh / KMH_PER_MPS), want, "{kmh} km/h");
         }
+    }
+
+    /// A trace at 1 Hz from speeds in m/s.
+    fn at_1hz(name: &str, v: &[f64]) -> Cycle {
+        Cycle::new(name, (0..v.len()).map(|i| i as f64).collect(), v.to_vec()).unwrap()
+    }
+
+    #[test]
+    fn each_trace_with_undrawable_micro_trips_gets_a_note_saying_why() {
+        // "moving": starts at 5 m/s, stops 3 s, drives again and stops: two micro-trips, the
+        // first starting moving. "never stops": one micro-trip, no stop. "clean": from rest to
+        // rest, both usable, no note.
+        let pop = vec![
+            at_1hz(
+                "moving",
+                &[
+                    5.0, 5.0, 5.0, 0.0, 0.0, 0.0, 0.0, 5.0, 5.0, 5.0, 0.0, 0.0, 0.0,
+                ],
+            ),
+            at_1hz("never stops", &[5.0, 5.0, 5.0, 5.0, 5.0]),
+            at_1hz(
+                "clean",
+                &[0.0, 0.0, 0.0, 5.0, 5.0, 0.0, 0.0, 0.0, 5.0, 0.0, 0.0, 0.0],
+            ),
+        ];
+        let th = Thresholds::default();
+        let trips = split_population(&pop, &th).unwrap();
+        let notes = usable_notes(&pop, &trips, &th);
+        assert_eq!(notes.len(), 2, "{notes:?}");
+        assert!(
+            notes[0].starts_with("moving: 1 of 2 micro-trips usable (it starts or ends moving)"),
+            "{notes:?}"
+        );
+        assert!(
+            notes[1].starts_with(&format!(
+                "never stops: 0 of 1 micro-trips usable (no stop (speed below {} km/h for at \
+                 least {} s))",
+                th.idle_speed_kmh, th.min_stop_s
+            )),
+            "{notes:?}"
+        );
+    }
+
+    #[test]
+    fn a_snippet_is_listed_with_its_logged_trace_samples_and_times() {
+        // Two traces; cycle 2 is the ramped piece of trace 1's micro-trip 0. Listed, that
+        // micro-trip takes trace 1's samples 0–3 and times 0–3 s, and keeps its own duration
+        // (the ramps); trace 0's micro-trip and a snippet of no known piece are left as they are.
+        let pop = vec![
+            at_1hz("a", &[0.0, 0.0, 5.0, 5.0, 0.0, 0.0, 0.0]),
+            at_1hz("b", &[5.0, 5.0, 0.0, 0.0, 0.0]),
+        ];
+        let trips = split_population(&pop, &Thresholds::default()).unwrap();
+        let logged_b = trips.iter().find(|m| m.trace == 1).unwrap().clone();
+        let mut snippet = logged_b.clone();
+        snippet.trace = 2;
+        snippet.first_sample = 0;
+        snippet.last_sample = 9;
+        snippet.start_s = 0.0;
+        snippet.end_s = 9.0;
+        snippet.duration_s = 9.0;
+        let mut stray = snippet.clone();
+        stray.trace = 3;
+        let mut all = trips.clone();
+        all.push(snippet);
+        all.push(stray.clone());
+        let listed = as_logged(all, 2, &[1]);
+        assert_eq!(listed[..trips.len()], trips[..]);
+        let s = &listed[trips.len()];
+        assert_eq!(s.trace, 1);
+        assert_eq!(
+            (s.first_sample, s.last_sample),
+            (logged_b.first_sample, logged_b.last_sample)
+        );
+        assert_eq!((s.start_s, s.end_s), (logged_b.start_s, logged_b.end_s));
+        assert_eq!(s.duration_s, 9.0);
+        assert_eq!(listed[trips.len() + 1], stray);
+    }
+
+    #[test]
+    fn a_population_shorter_than_the_shortest_default_target_is_warned_of() {
+        // Usable micro-trips of 1 200 s and more leave the default target alone; here there
+        // are a few seconds, so the target is all of them and the result says so.
+        let pop = vec![at_1hz("short", &[0.0, 0.0, 0.0, 5.0, 5.0, 0.0, 0.0, 0.0])];
+        let r = build(
+            &pop,
+            &BuildOptions {
+                candidates: 10,
+                ..BuildOptions::default()
+            },
+        )
+        .unwrap();
+        assert!(
+            r.warnings
+                .iter()
+                .any(|w| matches!(w.kind, WarningKind::ShortPopulation { .. })),
+            "{:?}",
+            r.warnings
+        );
+        let long = build(&[Cycle::load("udds").unwrap()], &BuildOptions::default()).unwrap();
+        assert!(!long
+            .warnings
+            .iter()
+            .any(|w| matches!(w.kind, WarningKind::ShortPopulation { .. })));
+    }
+
+    #[test]
+    fn with_no_candidates_only_the_offered_cycles_are_ranked() {
+        let pop = vec![
+            Cycle::load("udds").unwrap(),
+            Cycle::load("kathmandu").unwrap(),
+        ];
+        for method in [Method::Random, Method::Markov] {
+            let o = BuildOptions {
+                candidates: 0,
+                offered: vec![Cycle::load("wltc2").unwrap()],
+                method,
+                ..BuildOptions::default()
+            };
+            let r = build(&pop, &o).unwrap();
+            assert_eq!(r.ranked.len(), 1, "{method:?}");
+            assert_eq!(r.candidates_generated, 0, "{method:?}");
+            assert!(r.markov.is_none(), "{method:?}");
+            assert!(r.convergence.is_empty(), "{method:?}");
+        }
+    }
+
+    #[test]
+    fn local_methods_redraw_their_starts_too() {
+        let mut o = BuildOptions {
+            top: 5,
+            starts: 30,
+            ..BuildOptions::default()
+        };
+        for (method, n) in [
+            (Method::Local, 30),
+            (Method::Anneal, 30),
+            (Method::Random, 5),
+            (Method::Cluster, 5),
+        ] {
+            o.method = method;
+            assert_eq!(redraw_limit(&o), n, "{method:?}");
+        }
+        o.starts = 2;
+        o.method = Method::Local;
+        assert_eq!(redraw_limit(&o), 5);
     }
 
     #[test]
