@@ -2110,6 +2110,84 @@ mod tests {
         assert_eq!(redraw_limit(&o), 5);
     }
 
+    /// A term of a cycle's seconds per km (its idle shows in it): varies from cycle to cycle.
+    struct SecondsPerKm;
+    impl crate::PerKm for SecondsPerKm {
+        fn over(&self, c: &Cycle) -> Result<(f64, f64), String> {
+            Ok((c.duration_s(), c.distance_m() / 1000.0))
+        }
+    }
+
+    #[test]
+    fn the_external_term_is_added_to_each_ranked_score_and_ranks_count_from_one() {
+        let pop = vec![
+            Cycle::load("udds").unwrap(),
+            Cycle::load("kathmandu").unwrap(),
+        ];
+        let o = BuildOptions {
+            candidates: 300,
+            top: 4,
+            external: Some(crate::ExternalTerm {
+                name: "s_per_km".into(),
+                unit: "s/km".into(),
+                weight: 2.0,
+                eval: std::sync::Arc::new(SecondsPerKm),
+            }),
+            ..BuildOptions::default()
+        };
+        let r = build(&pop, &o).unwrap();
+        let row = r.external.as_ref().unwrap();
+        // The chosen cycle's: its weighted deviation, 2 × |c − p| / p × 100, on top of its
+        // assessment's score.
+        let dev = (row.candidate - row.population) / row.population * 100.0;
+        assert!((row.weighted_pct - 2.0 * dev.abs()).abs() < 1e-9);
+        assert!(row.weighted_pct > 0.1, "{}", row.weighted_pct);
+        assert!((r.ranked[0].score - (r.assessment.score + row.weighted_pct)).abs() < 1e-9);
+        let ranks: Vec<usize> = r.ranked.iter().map(|x| x.rank).collect();
+        assert_eq!(ranks, (1..=r.ranked.len()).collect::<Vec<_>>());
+        assert!(r.ranked.len() > 1);
+        assert!(r.ranked.windows(2).all(|w| w[0].score <= w[1].score));
+    }
+
+    #[test]
+    fn an_offered_cycle_s_own_micro_trips_fill_the_population_s_groups() {
+        // UDDS and HWFET in three speed groups: HWFET's one micro-trip is the fast group, the
+        // urban ones the others. Offered alone, UDDS leaves the fast group out; HWFET leaves out
+        // the groups UDDS fills; the two joined leave out none.
+        let udds = Cycle::load("udds").unwrap();
+        let hwfet = Cycle::load("hwfet").unwrap();
+        let pop = vec![udds.clone(), hwfet.clone()];
+        let mut t = udds.time_s.clone();
+        let mut v = udds.speed_mps.clone();
+        let t_end = t[t.len() - 1];
+        t.extend(hwfet.time_s.iter().skip(1).map(|x| x + t_end));
+        v.extend(hwfet.speed_mps.iter().skip(1));
+        let both = Cycle::new("both", t, v).unwrap();
+        let missing = |offered: &Cycle| -> Vec<usize> {
+            let o = BuildOptions {
+                candidates: 0,
+                offered: vec![offered.clone()],
+                ..BuildOptions::default()
+            };
+            build(&pop, &o)
+                .unwrap()
+                .warnings
+                .iter()
+                .filter_map(|w| match w.kind {
+                    WarningKind::MissingGroup { group, .. } => Some(group),
+                    _ => None,
+                })
+                .collect()
+        };
+        assert_eq!(missing(&both), Vec::<usize>::new());
+        assert_eq!(missing(&udds), vec![2]);
+        let without_urban = missing(&hwfet);
+        assert!(
+            !without_urban.is_empty() && !without_urban.contains(&2),
+            "{without_urban:?}"
+        );
+    }
+
     #[test]
     fn a_method_s_name_is_its_command_line_and_json_name() {
         let all = [
