@@ -2189,6 +2189,34 @@ mod tests {
     }
 
     #[test]
+    fn an_empty_speed_group_is_never_missing() {
+        // Micro-trips at about 5 and 25 m/s in three fixed groups: the middle one holds none
+        // (0 % of the time), so even with no smallest share (0 %) it is not reported missing.
+        let trip = |v: f64| [0.0, 0.0, 0.0, v, v, v, v, 0.0, 0.0, 0.0];
+        let pop = vec![
+            at_1hz("slow", &[trip(5.0), trip(5.0)].concat()),
+            at_1hz("fast", &trip(25.0)),
+        ];
+        let joined = at_1hz("joined", &[trip(5.0), trip(25.0)].concat());
+        let mut o = BuildOptions {
+            candidates: 0,
+            offered: vec![joined],
+            duration_s: Some(20.0),
+            ..BuildOptions::default()
+        };
+        o.gates.min_group_share_pct = 0.0;
+        let r = build(&pop, &o).unwrap();
+        assert_eq!(r.groups.groups[1].time_pct, 0.0);
+        assert!(
+            !r.warnings
+                .iter()
+                .any(|w| matches!(w.kind, WarningKind::MissingGroup { .. })),
+            "{:?}",
+            r.warnings
+        );
+    }
+
+    #[test]
     fn a_method_s_name_is_its_command_line_and_json_name() {
         let all = [
             (Method::Random, "random"),
