@@ -2217,6 +2217,88 @@ mod tests {
     }
 
     #[test]
+    fn the_deviation_warning_names_exactly_the_scored_statistics_over_its_threshold() {
+        // HWFET offered for an urban population deviates on most statistics; the warning
+        // lists those with a weight whose own |deviation| is over the threshold, and no
+        // statistic reported only (weight 0), however far off.
+        let pop = vec![
+            Cycle::load("udds").unwrap(),
+            Cycle::load("kathmandu").unwrap(),
+        ];
+        let o = BuildOptions {
+            candidates: 0,
+            offered: vec![Cycle::load("hwfet").unwrap()],
+            ..BuildOptions::default()
+        };
+        let r = build(&pop, &o).unwrap();
+        let th = o.gates.max_deviation_pct;
+        let listed = r
+            .warnings
+            .iter()
+            .find_map(|w| match &w.kind {
+                WarningKind::Deviation { params, .. } => Some(params.clone()),
+                _ => None,
+            })
+            .expect("a deviation warning");
+        let want: Vec<String> = r
+            .assessment
+            .rows
+            .iter()
+            .filter(|x| x.weight > 0.0 && x.deviation_pct.abs() > th)
+            .map(|x| x.param.name().to_string())
+            .collect();
+        assert_eq!(listed, want);
+        let unscored_far = r
+            .assessment
+            .rows
+            .iter()
+            .filter(|x| x.weight == 0.0 && x.deviation_pct.abs() > th)
+            .count();
+        assert!(unscored_far > 0 && want.len() > 2, "{want:?}");
+    }
+
+    #[test]
+    fn usable_micro_trips_longer_than_the_longest_cycle_are_left_out_with_a_note() {
+        // A 20 s target ±5 % takes at most 21 s; of the slow trace's micro-trips (10 s each)
+        // none is too long, the long trace's one of 3 + 30 + 3 s is, and the note counts it.
+        let trip = |v: f64, n: usize| [vec![0.0; 3], vec![v; n], vec![0.0; 3]].concat();
+        let pop = vec![
+            at_1hz("slow", &[trip(5.0, 4), trip(5.0, 4), trip(5.0, 4)].concat()),
+            at_1hz("long", &trip(5.0, 30)),
+        ];
+        let o = BuildOptions {
+            candidates: 50,
+            duration_s: Some(20.0),
+            grouping: Grouping::Fixed { groups: 1 },
+            ..BuildOptions::default()
+        };
+        let r = build(&pop, &o).unwrap();
+        let notes: Vec<&String> = r
+            .notes
+            .iter()
+            .filter(|n| n.contains("longer than"))
+            .collect();
+        assert_eq!(notes.len(), 1, "{:?}", r.notes);
+        assert!(
+            notes[0].starts_with(
+                "group 0: 1 usable micro-trip(s) last longer than the longest \
+                                  accepted cycle (21 s)"
+            ),
+            "{notes:?}"
+        );
+        let short = BuildOptions {
+            duration_s: Some(40.0),
+            ..o
+        };
+        let r = build(&pop, &short).unwrap();
+        assert!(
+            !r.notes.iter().any(|n| n.contains("longer than")),
+            "{:?}",
+            r.notes
+        );
+    }
+
+    #[test]
     fn a_method_s_name_is_its_command_line_and_json_name() {
         let all = [
             (Method::Random, "random"),
