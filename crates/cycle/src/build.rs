@@ -1885,6 +1885,23 @@ mod tests {
             "{}",
             rejected_at.len()
         );
+        // The benchmark's entry point: candidates within the tolerance and the best score.
+        assert_eq!(
+            search_only(&pop, &opts).unwrap(),
+            (scored.len(), scored[0].0)
+        );
+        // Two parts of a distributed search, merged: the whole range's.
+        let a = search_range(&pop, &opts, 0, 2_500).unwrap();
+        let b = search_range(&pop, &opts, 2_500, n).unwrap();
+        let whole = b.merge(a, &opts);
+        assert!(whole.covers(n));
+        assert_eq!(whole.rejected, rejected_at.len());
+        assert_eq!(whole.best, scored[..keep].to_vec());
+        // An empty range is a part with nothing in it; a reversed or too long one an error.
+        let empty = search_range(&pop, &opts, 100, 100).unwrap();
+        assert_eq!((empty.rejected, empty.best.len()), (0, 0));
+        assert!(search_range(&pop, &opts, 200, 100).is_err());
+        assert!(search_range(&pop, &opts, 0, n + 1).is_err());
         for range in [0..n, 1_000..n, 2_047..4_100] {
             let within = |i: u64| range.contains(&(i as usize));
             let want: Vec<(f64, u64)> = scored
@@ -2296,6 +2313,49 @@ mod tests {
             "{:?}",
             r.notes
         );
+    }
+
+    #[test]
+    fn parts_cover_a_range_when_they_follow_on_from_zero() {
+        let part = |ranges: &[(usize, usize)]| SearchPart {
+            ranges: ranges.to_vec(),
+            rejected: 0,
+            best: Vec::new(),
+            convergence: Vec::new(),
+        };
+        assert!(part(&[(0, 10), (10, 20)]).covers(20));
+        // An empty part anywhere is harmless.
+        assert!(part(&[(0, 10), (10, 10), (10, 20)]).covers(20));
+        assert!(!part(&[(0, 10), (10, 20)]).covers(21));
+        assert!(!part(&[(0, 10), (9, 20)]).covers(20));
+        assert!(!part(&[(0, 10), (11, 20)]).covers(20));
+        assert!(!part(&[(1, 20)]).covers(20));
+        assert!(!part(&[(0, 10), (10, 5), (5, 20)]).covers(20));
+    }
+
+    #[test]
+    fn a_group_with_micro_trips_but_none_usable_is_noted_and_shares_its_time() {
+        // Two groups: slow trips from rest to rest, and one fast trip that starts moving (not
+        // usable): the fast group is noted, the slow one is not.
+        let trip = |v: f64| [vec![0.0; 3], vec![v; 4], vec![0.0; 3]].concat();
+        let pop = vec![
+            at_1hz("slow", &[trip(5.0), trip(5.0), trip(5.0)].concat()),
+            at_1hz("fast", &[vec![25.0; 4], vec![0.0; 3]].concat()),
+        ];
+        let o = BuildOptions {
+            candidates: 50,
+            duration_s: Some(20.0),
+            grouping: Grouping::Fixed { groups: 2 },
+            ..BuildOptions::default()
+        };
+        let r = build(&pop, &o).unwrap();
+        let noted: Vec<&String> = r
+            .notes
+            .iter()
+            .filter(|n| n.contains("has no usable micro-trip"))
+            .collect();
+        assert_eq!(noted.len(), 1, "{:?}", r.notes);
+        assert!(noted[0].starts_with("group 1 ("), "{noted:?}");
     }
 
     #[test]
