@@ -2579,6 +2579,12 @@ mod tests {
         for (a, b) in got.safd.time_pct.iter().zip(&want.safd.time_pct) {
             assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{a} vs {b}");
         }
+        // The VSP distribution likewise (a distribution: no scalar value above).
+        assert_eq!(got.vsp.time_pct.len(), want.vsp.time_pct.len());
+        assert!(want.vsp.time_pct.iter().filter(|&&x| x > 0.0).count() > 10);
+        for (a, b) in got.vsp.time_pct.iter().zip(&want.vsp.time_pct) {
+            assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "VSP {a} vs {b}");
+        }
         assert!(reduce_partials(&[], &so).is_err());
     }
 
