@@ -540,3 +540,52 @@ fn a_pack_running_flat_inside_a_sample_is_flat_at_the_sub_step_it_ran_out() {
         .unwrap();
     assert!((t - t_fine).abs() < 1e-6, "{t} against {t_fine}");
 }
+
+#[test]
+fn the_step_table_adds_up_to_the_summary() {
+    // One step a sample (the study vehicle): each step's powers held over its sample sum to the
+    // summary's energies, its running energies end at them, and the energy per km and range
+    // follow from them: net Wh / km, and the SoC window's kWh over that.
+    for name in ["udds", "kathmandu"] {
+        let r = simulate(
+            &Vehicle::default_study(),
+            &cycle(name),
+            &SimOptions {
+                record_steps: true,
+                ..SimOptions::default()
+            },
+        )
+        .unwrap();
+        let (s, e) = (&r.summary, &r.summary.energy);
+        let last = r.steps.last().unwrap();
+        assert_eq!(last.energy_out_kwh, e.battery_out_kwh, "{name}");
+        assert_eq!(last.energy_in_kwh, e.battery_in_kwh, "{name}");
+        assert_eq!(last.energy_regen_kwh, e.regen_kwh, "{name}");
+        let held = |f: &dyn Fn(&drivecycle_sim::Step) -> f64| -> f64 {
+            r.steps
+                .windows(2)
+                .map(|w| f(&w[1]) * (w[1].time_s - w[0].time_s))
+                .sum::<f64>()
+                / 3600.0
+        };
+        assert!(
+            rel(held(&|st| st.motor_loss_kw), e.motor_loss_kwh) < 1e-9,
+            "{name}"
+        );
+        assert!(
+            rel(held(&|st| st.battery_power_kw), e.battery_net_kwh) < 1e-9,
+            "{name}"
+        );
+        assert!(e.motor_loss_kwh > 0.1 && e.battery_out_kwh > 1.0, "{name}");
+        let wh_per_km = e.battery_net_kwh * 1000.0 / s.distance_km;
+        assert!(rel(s.wh_per_km, wh_per_km) < 1e-12, "{name}");
+        let v = Vehicle::default_study();
+        let usable_kwh =
+            (v.battery.soc_max_pct - v.battery.soc_min_pct) / 100.0 * v.pack().energy_kwh();
+        let range = s.range_energy_km.unwrap();
+        assert!(
+            rel(range, usable_kwh * 1000.0 / wh_per_km) < 1e-12,
+            "{name}"
+        );
+    }
+}
