@@ -587,5 +587,21 @@ fn the_step_table_adds_up_to_the_summary() {
             rel(range, usable_kwh * 1000.0 / wh_per_km) < 1e-12,
             "{name}"
         );
+        // By state of charge: the window over the drop, times the distance.
+        let window = v.battery.soc_max_pct - v.battery.soc_min_pct;
+        let drop = s.soc_start_pct - s.soc_final_pct;
+        assert!(drop > 0.1, "{name}: {drop}");
+        let range_soc = s.range_soc_km.unwrap();
+        assert!(
+            rel(range_soc, window / drop * s.distance_km) < 1e-12,
+            "{name}"
+        );
+        // Regeneration's share of what the motor drew: regen / (net + regen).
+        let share = 100.0 * e.regen_kwh / (e.battery_net_kwh + e.regen_kwh);
+        assert!(share > 1.0, "{name}: {share}");
+        assert!(
+            rel(s.regen_share_of_consumption_pct, share) < 1e-12,
+            "{name}"
+        );
     }
 }
