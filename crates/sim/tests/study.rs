@@ -231,6 +231,12 @@ fn standstill_draws_only_aux_and_constant_loss() {
     let want_kwh = 1200.0 * 100.0 / 3.6e6;
     assert!(rel(s.energy.battery_net_kwh, want_kwh) < 1e-12);
     assert_eq!(s.distance_km, 0.0);
+    // Parked, the pack drains but no distance is covered: no range either way, no energy per km.
+    assert!(s.soc_final_pct < s.soc_start_pct);
+    assert_eq!(
+        (s.range_soc_km, s.range_energy_km, s.wh_per_km),
+        (None, None, 0.0)
+    );
     assert_eq!(s.energy.regen_kwh, 0.0);
     assert_eq!(s.max_torque_nm, 0.0);
     // I = 1200 W from 96 V through 9 mΩ: (96 − √(96² − 4·0.009·1200))/0.018 = 12.5147 A.
