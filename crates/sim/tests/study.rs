@@ -602,6 +602,33 @@ fn the_step_table_adds_up_to_the_summary() {
             rel(range_soc, window / drop * s.distance_km) < 1e-12,
             "{name}"
         );
+        // Peaks and the speed error over the step records (the first record is the start,
+        // 0 off the trace; the RMS is over every record).
+        let most = |f: &dyn Fn(&drivecycle_sim::Step) -> f64| {
+            r.steps.iter().map(f).fold(f64::NEG_INFINITY, f64::max)
+        };
+        assert_eq!(
+            s.peak_motor_power_kw,
+            most(&|st| st.motor_power_kw),
+            "{name}"
+        );
+        assert_eq!(
+            s.peak_regen_power_kw,
+            most(&|st| -st.motor_power_kw),
+            "{name}"
+        );
+        assert!(s.peak_regen_power_kw > 1.0, "{name}");
+        let err = |st: &drivecycle_sim::Step| st.target_speed_kmh - st.speed_kmh;
+        let sq: f64 = r.steps.iter().map(|st| err(st) * err(st)).sum();
+        let rms = (sq / r.steps.len() as f64).sqrt();
+        assert!(
+            rms > 0.01 && rel(s.rms_speed_error_kmh, rms) < 1e-9,
+            "{name}: {rms}"
+        );
+        assert!(
+            rel(s.max_speed_error_kmh, most(&|st| err(st).abs())) < 1e-9,
+            "{name}"
+        );
         // Regeneration's share of what the motor drew: regen / (net + regen).
         let share = 100.0 * e.regen_kwh / (e.battery_net_kwh + e.regen_kwh);
         assert!(share > 1.0, "{name}: {share}");
