@@ -2224,20 +2224,23 @@ mod tests {
         o.gates.min_group_share_pct = 0.0;
         let r = build(&pop, &o).unwrap();
         assert_eq!(r.groups.groups[1].time_pct, 0.0);
-        // Nor noted as a group without usable micro-trips: it has none at all.
-        assert!(
-            !r.notes
-                .iter()
-                .any(|n| n.contains("has no usable micro-trip")),
-            "{:?}",
-            r.notes
-        );
         assert!(
             !r.warnings
                 .iter()
                 .any(|w| matches!(w.kind, WarningKind::MissingGroup { .. })),
             "{:?}",
             r.warnings
+        );
+        // Nor noted, when drawing from the groups, as a group without usable micro-trips:
+        // it has none at all.
+        o.candidates = 20;
+        let r = build(&pop, &o).unwrap();
+        assert!(
+            !r.notes
+                .iter()
+                .any(|n| n.contains("has no usable micro-trip")),
+            "{:?}",
+            r.notes
         );
     }
 
