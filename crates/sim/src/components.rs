@@ -857,6 +857,15 @@ mod tests {
         assert_eq!(m.max_torque_below_top_nm(100.0), 200.0);
     }
 
+    #[test]
+    fn within_clamps_to_either_bound_and_leaves_the_inside() {
+        assert_eq!(within(-5.0, -1.0, 2.0), -1.0);
+        assert_eq!(within(5.0, -1.0, 2.0), 2.0);
+        assert_eq!(within(0.5, -1.0, 2.0), 0.5);
+        assert_eq!(within(-1.0, -1.0, 2.0), -1.0);
+        assert_eq!(within(2.0, -1.0, 2.0), 2.0);
+    }
+
     /// The study's motor with the 2 × 2 map of `motor_map`'s tests (80 % at 0 N·m, 90 % at
     /// 100 N·m, any speed; regeneration reads |T|) in place of the polynomial.
     fn mapped_motor() -> Motor {
