@@ -79,6 +79,37 @@ fn voltage_and_resistance_follow_their_tables() {
 }
 
 #[test]
+fn either_table_alone_is_read() {
+    // The voltage curve without a resistance table: 97.995 V at 52.5 % as above, with the
+    // pack's own 9 mΩ (9600 W: I = (97.995 − √(97.995² − 4 × 0.009 × 9600)) / 0.018 =
+    // 98.8606 A). The resistance table without a curve: 96 V behind 9.075 mΩ.
+    let mut v = fresh();
+    v.aux.power_w = 9600.0;
+    v.battery.soc_start_pct = 52.5;
+    common::lfp_tables(&mut v);
+    let (ocv, resistance) = (v.battery.ocv.take(), v.battery.resistance.take());
+    v.battery.ocv = ocv;
+    let s = steps(&v, &standing(1));
+    assert!((s[1].open_circuit_voltage_v - 97.995).abs() < 1e-9);
+    let i = (97.995 - (97.995f64 * 97.995 - 4.0 * 0.009 * 9600.0).sqrt()) / 0.018;
+    assert!(
+        (s[1].current_a - i).abs() < 1e-6,
+        "{} against {i}",
+        s[1].current_a
+    );
+    v.battery.ocv = None;
+    v.battery.resistance = resistance;
+    let s = steps(&v, &standing(1));
+    assert_eq!(s[1].open_circuit_voltage_v, 96.0);
+    let i = (96.0 - (96.0f64 * 96.0 - 4.0 * 0.009_075 * 9600.0).sqrt()) / (2.0 * 0.009_075);
+    assert!(
+        (s[1].current_a - i).abs() < 1e-6,
+        "{} against {i}",
+        s[1].current_a
+    );
+}
+
+#[test]
 fn the_cells_heat_as_the_lumped_model_says() {
     let mut v = fresh();
     v.aux.power_w = 9600.0;
