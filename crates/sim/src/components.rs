@@ -953,6 +953,10 @@ mod tests {
         assert!((b.max_charge_w(1.0) - 6912.0 / 0.9).abs() < 1e-6);
         b.soc_pct = 5.01;
         assert!((b.max_discharge_w(1.0) - 6912.0 * 0.9).abs() < 1e-6);
+        // No resistance in it: the current is the terminal power over V_OC (20 kW at 96 V:
+        // 208.333 A; charging 10 kW: −104.167 A).
+        assert!((b.current_for_a(20_000.0) - 20_000.0 / 96.0).abs() < 1e-9);
+        assert!((b.current_for_a(-10_000.0) + 10_000.0 / 96.0).abs() < 1e-9);
     }
 
     #[test]
