@@ -832,6 +832,54 @@ mod tests {
     }
 
     #[test]
+    fn the_pi_pedal_weighs_the_integral_gain_by_the_step() {
+        // u = K·(v_target − v + h·(F_road − F_offset)) + Ki·∫e over (1 + K·h·slope), K = Kp +
+        // Ki·dt. Kp 0.5, Ki 0.2, dt 0.5 s: K = 0.6; h = 0.5/1000; 100 N of road load; ∫e = 2 m;
+        // 2 m/s short: c = 0.6 × (2 + 0.05) + 0.4 = 1.63; slope 1 000 N: u = 1.63 / 1.3 =
+        // 1.253846… → saturated at 1. With 4 000 N of slope: 1.63 / 2.2 = 0.740909….
+        let mut d = Driver::new(&Vehicle::default_study());
+        d.kp = 0.5;
+        d.ki = 0.2;
+        d.integral_m = 2.0;
+        let mut p = Plant {
+            dt_s: 0.5,
+            h_s_per_kg: 0.5 / 1000.0,
+            road_n: 100.0,
+            offset_n: 0.0,
+            slope_up_n: 1_000.0,
+            slope_down_n: 1_000.0,
+        };
+        assert_eq!(d.pedal(12.0, 10.0, &p), (1.0, true));
+        p.slope_up_n = 4_000.0;
+        let (u, sat) = d.pedal(12.0, 10.0, &p);
+        assert!(!sat && (u - 1.63 / 2.2).abs() < 1e-12, "{u}");
+    }
+
+    #[test]
+    fn an_efficiency_battery_step_draws_its_power_over_v_oc() {
+        let mut v = Vehicle::default_study();
+        v.fastsim = Some(crate::fastsim::FastsimModel {
+            motor_output_power_fraction: vec![0.0, 1.0],
+            motor_efficiency: vec![0.9, 0.9],
+            motor_efficiency_interpolation: crate::fastsim::Interpolation::Linear,
+            motor_regen_efficiency: 0.9,
+            battery_efficiency: Some(0.9),
+            battery_c_rate_per_h: None,
+            battery_efficiency_by_c_rate: None,
+        });
+        let mut b = Battery::new(&v);
+        // 20 kW at 96 V: 208.333 A at the V_OC, and 20/0.9 − 20 = 2.222 kW lost inside.
+        let s = b.step(20_000.0, 1.0);
+        assert!((s.current_a - 20_000.0 / 96.0).abs() < 1e-9);
+        assert_eq!((s.voltage_v, s.terminal_w), (96.0, 20_000.0));
+        assert!(
+            (s.loss_w - (20_000.0 / 0.9 - 20_000.0)).abs() < 1e-6,
+            "{}",
+            s.loss_w
+        );
+    }
+
+    #[test]
     fn road_load_on_a_grade_splits_the_weight_by_its_angle() {
         let b = Body::new(&Vehicle::default_study());
         // A 10 % grade: θ = atan 0.1, cos θ = 1/√1.01 = 0.995 037 190, sin θ = 0.099 503 719.
