@@ -856,6 +856,30 @@ mod tests {
     }
 
     #[test]
+    fn an_efficiency_battery_s_charge_limit_reads_its_table_at_the_charging_c_rate() {
+        // Efficiency 80 % at −1 C, 90 % at 0, 95 % at +1 C (1 C = 19.2 kW for the 96 V, 200 A·h
+        // pack). 0.01 % below the top in 1 s is 6912 W of chemical power, −0.36 C: 86.4 %, so
+        // the terminals may take 6912 / 0.864 = 8000 W (at +0.36 C it would read 91.8 %).
+        let mut v = Vehicle::default_study();
+        v.fastsim = Some(crate::fastsim::FastsimModel {
+            motor_output_power_fraction: vec![0.0, 1.0],
+            motor_efficiency: vec![0.9, 0.9],
+            motor_efficiency_interpolation: crate::fastsim::Interpolation::Linear,
+            motor_regen_efficiency: 0.9,
+            battery_efficiency: None,
+            battery_c_rate_per_h: Some(vec![-1.0, 0.0, 1.0]),
+            battery_efficiency_by_c_rate: Some(vec![0.8, 0.9, 0.95]),
+        });
+        let mut b = Battery::new(&v);
+        b.soc_pct = 99.99;
+        assert!(
+            (b.max_charge_w(1.0) - 8000.0).abs() < 1e-6,
+            "{}",
+            b.max_charge_w(1.0)
+        );
+    }
+
+    #[test]
     fn an_efficiency_battery_step_draws_its_power_over_v_oc() {
         let mut v = Vehicle::default_study();
         v.fastsim = Some(crate::fastsim::FastsimModel {
