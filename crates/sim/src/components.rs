@@ -860,17 +860,7 @@ mod tests {
         // Efficiency 80 % at −1 C, 90 % at 0, 95 % at +1 C (1 C = 19.2 kW for the 96 V, 200 A·h
         // pack). 0.01 % below the top in 1 s is 6912 W of chemical power, −0.36 C: 86.4 %, so
         // the terminals may take 6912 / 0.864 = 8000 W (at +0.36 C it would read 91.8 %).
-        let mut v = Vehicle::default_study();
-        v.fastsim = Some(crate::fastsim::FastsimModel {
-            motor_output_power_fraction: vec![0.0, 1.0],
-            motor_efficiency: vec![0.9, 0.9],
-            motor_efficiency_interpolation: crate::fastsim::Interpolation::Linear,
-            motor_regen_efficiency: 0.9,
-            battery_efficiency: None,
-            battery_c_rate_per_h: Some(vec![-1.0, 0.0, 1.0]),
-            battery_efficiency_by_c_rate: Some(vec![0.8, 0.9, 0.95]),
-        });
-        let mut b = Battery::new(&v);
+        let mut b = efficiency_battery(None, Some((vec![-1.0, 0.0, 1.0], vec![0.8, 0.9, 0.95])));
         b.soc_pct = 99.99;
         assert!(
             (b.max_charge_w(1.0) - 8000.0).abs() < 1e-6,
@@ -881,17 +871,7 @@ mod tests {
 
     #[test]
     fn an_efficiency_battery_step_draws_its_power_over_v_oc() {
-        let mut v = Vehicle::default_study();
-        v.fastsim = Some(crate::fastsim::FastsimModel {
-            motor_output_power_fraction: vec![0.0, 1.0],
-            motor_efficiency: vec![0.9, 0.9],
-            motor_efficiency_interpolation: crate::fastsim::Interpolation::Linear,
-            motor_regen_efficiency: 0.9,
-            battery_efficiency: Some(0.9),
-            battery_c_rate_per_h: None,
-            battery_efficiency_by_c_rate: None,
-        });
-        let mut b = Battery::new(&v);
+        let mut b = efficiency_battery(Some(0.9), None);
         // 20 kW at 96 V: 208.333 A at the V_OC, and 20/0.9 − 20 = 2.222 kW lost inside.
         let s = b.step(20_000.0, 1.0);
         assert!((s.current_a - 20_000.0 / 96.0).abs() < 1e-9);
@@ -936,6 +916,26 @@ mod tests {
         assert_eq!(within(0.5, -1.0, 2.0), 0.5);
         assert_eq!(within(-1.0, -1.0, 2.0), -1.0);
         assert_eq!(within(2.0, -1.0, 2.0), 2.0);
+    }
+
+    /// The study vehicle's battery as FASTSim's efficiency battery: a constant one-way
+    /// efficiency, or one by C-rate (rates, efficiencies).
+    fn efficiency_battery(
+        constant: Option<f64>,
+        by_c_rate: Option<(Vec<f64>, Vec<f64>)>,
+    ) -> Battery {
+        let mut v = Vehicle::default_study();
+        let (rates, effs) = by_c_rate.unzip();
+        v.fastsim = Some(crate::fastsim::FastsimModel {
+            motor_output_power_fraction: vec![0.0, 1.0],
+            motor_efficiency: vec![0.9, 0.9],
+            motor_efficiency_interpolation: crate::fastsim::Interpolation::Linear,
+            motor_regen_efficiency: 0.9,
+            battery_efficiency: constant,
+            battery_c_rate_per_h: rates,
+            battery_efficiency_by_c_rate: effs,
+        });
+        Battery::new(&v)
     }
 
     /// The study's motor with the 2 × 2 map of `motor_map`'s tests (80 % at 0 N·m, 90 % at
@@ -1008,17 +1008,7 @@ mod tests {
 
     #[test]
     fn an_efficiency_battery_s_limits_are_its_window_s_chemical_power_through_the_efficiency() {
-        let mut v = Vehicle::default_study();
-        v.fastsim = Some(crate::fastsim::FastsimModel {
-            motor_output_power_fraction: vec![0.0, 1.0],
-            motor_efficiency: vec![0.9, 0.9],
-            motor_efficiency_interpolation: crate::fastsim::Interpolation::Linear,
-            motor_regen_efficiency: 0.9,
-            battery_efficiency: Some(0.9),
-            battery_c_rate_per_h: None,
-            battery_efficiency_by_c_rate: None,
-        });
-        let mut b = Battery::new(&v);
+        let mut b = efficiency_battery(Some(0.9), None);
         // 0.01 % of 7200 A·s per percent at 96 V in 1 s: 6912 W of chemical power; the
         // terminals give 90 % of it out, and take it over 90 % in.
         b.soc_pct = 99.99;

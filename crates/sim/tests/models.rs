@@ -50,12 +50,18 @@ fn the_study_vehicle_has_none_of_the_optional_models() {
     assert_eq!(v.aux_power_w(), 600.0);
 }
 
-#[test]
-fn voltage_and_resistance_follow_their_tables() {
+/// The LiFePO4 voltage and resistance tables at 52.5 %, standing with 9600 W of auxiliary load.
+fn lfp_drawing_9600_w() -> Vehicle {
     let mut v = fresh();
     v.aux.power_w = 9600.0;
     v.battery.soc_start_pct = 52.5;
     common::lfp_tables(&mut v);
+    v
+}
+
+#[test]
+fn voltage_and_resistance_follow_their_tables() {
+    let mut v = lfp_drawing_9600_w();
     let s = steps(&v, &standing(1));
     // 52.5 % lies halfway between the curve's 50 % (3.265 V) and 55 % (3.268 V): 3.2665 V a
     // cell, 97.995 V for 30 in series. At 25 °C (the ambient default) the resistance is
@@ -83,12 +89,8 @@ fn either_table_alone_is_read() {
     // The voltage curve without a resistance table: 97.995 V at 52.5 % as above, with the
     // pack's own 9 mΩ (9600 W: I = (97.995 − √(97.995² − 4 × 0.009 × 9600)) / 0.018 =
     // 98.8606 A). The resistance table without a curve: 96 V behind 9.075 mΩ.
-    let mut v = fresh();
-    v.aux.power_w = 9600.0;
-    v.battery.soc_start_pct = 52.5;
-    common::lfp_tables(&mut v);
-    let (ocv, resistance) = (v.battery.ocv.take(), v.battery.resistance.take());
-    v.battery.ocv = ocv;
+    let mut v = lfp_drawing_9600_w();
+    let resistance = v.battery.resistance.take();
     let s = steps(&v, &standing(1));
     assert!((s[1].open_circuit_voltage_v - 97.995).abs() < 1e-9);
     let i = (97.995 - (97.995f64 * 97.995 - 4.0 * 0.009 * 9600.0).sqrt()) / 0.018;
