@@ -174,25 +174,12 @@ const KNOWN_MISSES: &[(&str, &str)] = &[
         "3 of 13 segments 0.6–1.0 % short: the receiver speed under the chords",
     ),
     (
-        "reference/track/garmin_xt_atrk.gpx",
-        "irregular 2–21 s fixes with speeds from positions: central differences 1–4 % off the chords",
-    ),
-    (
-        "reference/track/garmin_xt_strk.gpx",
-        "irregular 2–21 s fixes with speeds from positions: central differences 1–4 % off the chords",
-    ),
-    (
         "reference/track/kalman_prefilter_edge_out.gpx",
-        "a 114 m filtered track, speeds from positions: 8 % short",
+        "a 114 m synthetic filter test of 5 fixes: the receiver reads 1.2 m/s at a fix 13 m from the next one 1 s later; 8 % short",
     ),
     (
         "reference/track/lezyne_super_gps-garmin_fit-sample-bad-endian.gpx",
         "receiver speed 2–6 % under the chords (with --distance-true 0.9 % is left)",
-    ),
-    (
-        "reference/track/simint.csv",
-        "synthetic (no receiver speed): its 0.5 s chords imply 1–87 m/s and ±100 m/s², 36 of 93 \
-         steps beyond the 10 m/s² bound, which holds the trace 9 % under them",
     ),
 ];
 

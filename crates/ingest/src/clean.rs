@@ -355,6 +355,11 @@ pub struct CleanReport {
     pub speed_scaled_to_chords: usize,
     /// The largest of those scales, % (negative: speed scaled down).
     pub speed_scale_max_pct: f64,
+    /// Kept fixes whose speed from positions was scaled to the chords around them (always on:
+    /// uneven fix intervals bend a central difference off the distance the fixes cover).
+    pub positions_speed_scaled_to_chords: usize,
+    /// The largest of those scales, % (negative: speed scaled down).
+    pub positions_speed_scale_max_pct: f64,
     /// Resampled samples whose speed the cleaner capped: inside a gap fill whose plateau, at
     /// the everyday ramp rate, would pass 1.1 × the fastest speed the fixes around it show, and
     /// is held within that by steeper ramps (`capped_gaps` says which bound held it).
@@ -1446,6 +1451,8 @@ pub struct Cleaner<S: TraceSink> {
     scale_oob: usize,
     rescaled: usize,
     rescale_max_pct: f64,
+    pos_rescaled: usize,
+    pos_rescale_max_pct: f64,
     speeds_capped: usize,
     capped_gaps: CappedGaps,
     samples: usize,
@@ -1457,9 +1464,21 @@ pub struct Cleaner<S: TraceSink> {
     last_time_s: f64,
     scratch: Vec<TracePoint>,
     distance_true: bool,
-    /// Chord and unscaled trapezoid of the short intervals just behind the window's front, for
-    /// the distance-true scale (at most `SCALE_WINDOW`).
-    behind: VecDeque<(f64, f64)>,
+    /// The scale terms of the intervals just behind the window's front (at most
+    /// `SCALE_WINDOW`).
+    behind: VecDeque<ScaleTerm>,
+}
+
+/// What one interval adds to a fix's scale.
+#[derive(Clone, Copy)]
+struct ScaleTerm {
+    /// Geodesic chord, m.
+    chord_m: f64,
+    /// Trapezoid of the end fixes' unscaled speeds, m.
+    trapezoid_m: f64,
+    dt_s: f64,
+    /// Both ends' speeds are from positions.
+    positions: bool,
 }
 
 impl<S: TraceSink> Cleaner<S> {
@@ -1494,6 +1513,8 @@ impl<S: TraceSink> Cleaner<S> {
             scale_oob: 0,
             rescaled: 0,
             rescale_max_pct: 0.0,
+            pos_rescaled: 0,
+            pos_rescale_max_pct: 0.0,
             speeds_capped: 0,
             capped_gaps: CappedGaps::default(),
             samples: 0,
@@ -1520,11 +1541,6 @@ impl<S: TraceSink> Cleaner<S> {
     pub fn distance_true_speed(mut self, on: bool) -> Self {
         self.distance_true = on;
         self
-    }
-
-    /// Is the receiver's speed scaled towards the chords ([`Cleaner::distance_true_speed`]).
-    fn scaling(&self) -> bool {
-        self.distance_true
     }
 
     /// UTC of the trace's `time_s = 0` as Unix seconds, once known (the first kept segment's
@@ -1580,10 +1596,19 @@ impl<S: TraceSink> Cleaner<S> {
         if n >= 2 {
             self.decide_speed(n - 2);
         }
-        // The distance-true scale looks `SCALE_WINDOW` intervals ahead of the fix it scales.
-        let ahead = if self.scaling() { SCALE_WINDOW } else { 0 };
-        if n >= 3 + ahead {
+        // A scale looks `SCALE_WINDOW` intervals ahead of the fix it scales; fixes that take
+        // none (the receiver's speed as it is) pass on at once.
+        while self.nodes.len() >= 3 + self.look_ahead() {
             self.decide_interval();
+        }
+    }
+
+    /// Fixes the window must hold past the first two before their interval is decided.
+    fn look_ahead(&self) -> usize {
+        if self.nodes.iter().take(2).any(|n| !n.scaled) {
+            SCALE_WINDOW
+        } else {
+            0
         }
     }
 
@@ -1603,9 +1628,9 @@ impl<S: TraceSink> Cleaner<S> {
         let fwd = Some(i)
             .filter(|&j| self.same_run(j))
             .and_then(|j| self.raw.get(j).copied());
-        let from_positions = speed_from_positions(back, fwd);
+        let from_positions = speed_from_positions(back, fwd, 2.0 * self.o.min_gap_s);
         let o = &self.o;
-        let scaling = self.scaling();
+        let distance_true = self.distance_true;
         let Some(node) = self.nodes.get_mut(i) else {
             return;
         };
@@ -1622,28 +1647,35 @@ impl<S: TraceSink> Cleaner<S> {
             (None, p) => node.speed_mps = p.map_or(0.0, |(p, _)| p),
         }
         node.base_mps = node.speed_mps;
-        node.scaled = !node.from_receiver || !scaling;
+        // Speed from positions is always scaled to the chords (the fixes' timing bends a
+        // central difference, not the distance); the receiver's only when distance-true.
+        node.scaled = node.from_receiver && !distance_true;
     }
 
-    /// Interval `j`'s chord and the trapezoid of its ends' unscaled speeds, m, when it counts
-    /// towards the distance-true scale: up to 3 × `min_gap_s`, so a 5 s logger's fixes (all of
-    /// them gaps) are scaled too; longer gaps may hold stops, where the end speeds say nothing
-    /// of the distance.
-    fn scale_terms(&self, j: usize) -> Option<(f64, f64)> {
+    /// Interval `j`'s chord and the trapezoid of its ends' unscaled speeds, when it may count
+    /// towards a scale: up to 3 × `min_gap_s`, so a 5 s logger's fixes (all of them gaps) are
+    /// scaled too; longer gaps may hold stops, where the end speeds say nothing of the distance.
+    fn scale_terms(&self, j: usize) -> Option<ScaleTerm> {
+        let (a, b) = (self.nodes.get(j)?, self.nodes.get(j + 1)?);
         let iv = self
             .raw
             .get(j)
             .filter(|iv| iv.dt <= 3.0 * self.o.min_gap_s)?;
-        let (a, b) = (self.nodes.get(j)?, self.nodes.get(j + 1)?);
-        Some((iv.d, 0.5 * (a.base_mps + b.base_mps) * iv.dt))
+        Some(ScaleTerm {
+            chord_m: iv.d,
+            trapezoid_m: 0.5 * (a.base_mps + b.base_mps) * iv.dt,
+            dt_s: iv.dt,
+            positions: !a.from_receiver && !b.from_receiver,
+        })
     }
 
-    /// Distance-true speed for node `k`: the receiver's speed gives the shape of the profile,
-    /// scaled so that over the short intervals of the `SCALE_WINDOW` on either side the trace
-    /// covers the chords between the fixes (their sum against the trapezoid of the unscaled
-    /// speeds). Gaps are left out: their fill is matched to their distance already. A factor
-    /// out of bounds means the two disagree rather than need a correction: speed from
-    /// positions.
+    /// The scaled speed for node `k` (distance-true for a receiver's speed, always for one from
+    /// positions): the unscaled speed gives the shape of the profile, scaled so that over the
+    /// short intervals of the `SCALE_WINDOW` on either side the trace covers the chords
+    /// between the fixes (their sum against the trapezoid of the unscaled speeds). Gaps are
+    /// left out: their fill is matched to their distance already. A receiver's factor out of
+    /// bounds means the two disagree rather than need a correction: speed from positions; a
+    /// speed from positions out of bounds stays unscaled.
     fn scale_node(&mut self, k: usize) {
         if self.nodes.get(k).is_none_or(|n| n.scaled) {
             return;
@@ -1656,9 +1688,22 @@ impl<S: TraceSink> Cleaner<S> {
             let fwd = Some(k)
                 .filter(|&j| self.same_run(j))
                 .and_then(|j| self.raw.get(j).copied());
-            speed_from_positions(back, fwd)
+            speed_from_positions(back, fwd, 2.0 * self.o.min_gap_s)
         };
+        // A receiver's speed is scaled over every interval up to 3 × `min_gap_s`; a speed from
+        // positions only over the logger's rhythm between other speeds from positions, where
+        // the profile is the straight line between the fixes' speeds (a gap's fill covers its
+        // distance already, and a receiver's speed says nothing of the central differences).
+        let positions_node = self.nodes.get(k).is_some_and(|n| !n.from_receiver);
+        let min_gap_s = self.o.min_gap_s;
+        let counts = |t: &ScaleTerm| !positions_node || (t.positions && t.dt_s <= min_gap_s);
         let (mut chord_m, mut integral_m) = (0.0, 0.0);
+        let mut add = |t: ScaleTerm| {
+            if counts(&t) {
+                chord_m += t.chord_m;
+                integral_m += t.trapezoid_m;
+            }
+        };
         // Behind: the intervals still held, then those passed on, up to a break in the run.
         let mut count = 0;
         let mut broken = false;
@@ -1667,30 +1712,27 @@ impl<S: TraceSink> Cleaner<S> {
                 broken = true;
                 break;
             }
-            if let Some((c, t)) = self.scale_terms(j) {
-                chord_m += c;
-                integral_m += t;
+            if let Some(t) = self.scale_terms(j) {
+                add(t);
             }
             count += 1;
         }
         if !broken {
-            for &(c, t) in self
+            for &t in self
                 .behind
                 .iter()
                 .rev()
                 .take(SCALE_WINDOW.saturating_sub(count))
             {
-                chord_m += c;
-                integral_m += t;
+                add(t);
             }
         }
         for j in k..k + SCALE_WINDOW {
             if !self.same_run(j) {
                 break;
             }
-            if let Some((c, t)) = self.scale_terms(j) {
-                chord_m += c;
-                integral_m += t;
+            if let Some(t) = self.scale_terms(j) {
+                add(t);
             }
         }
         let Some(node) = self.nodes.get_mut(k) else {
@@ -1705,7 +1747,7 @@ impl<S: TraceSink> Cleaner<S> {
             node.speed_mps = node.base_mps * scale;
             node.rescaled = true;
             node.scale = scale;
-        } else if let Some((p, _)) = from_positions {
+        } else if let Some((p, _)) = from_positions.filter(|_| node.from_receiver) {
             node.speed_mps = p;
             node.from_receiver = false;
             node.scale_out_of_bounds = true;
@@ -1717,14 +1759,12 @@ impl<S: TraceSink> Cleaner<S> {
         self.scale_node(0);
         self.scale_node(1);
         // The interval leaves the window: its terms stay behind for the scales still to come.
-        if self.scaling() {
-            if !self.same_run(0) {
-                self.behind.clear();
-            } else if let Some(t) = self.scale_terms(0) {
-                self.behind.push_back(t);
-                if self.behind.len() > SCALE_WINDOW {
-                    self.behind.pop_front();
-                }
+        if !self.same_run(0) {
+            self.behind.clear();
+        } else if let Some(t) = self.scale_terms(0) {
+            self.behind.push_back(t);
+            if self.behind.len() > SCALE_WINDOW {
+                self.behind.pop_front();
             }
         }
         let (Some(a), Some(b), Some(raw)) = (
@@ -1864,10 +1904,15 @@ impl<S: TraceSink> Cleaner<S> {
             self.scale_oob += 1;
         }
         if n.rescaled {
-            self.rescaled += 1;
             let pct = (n.scale - 1.0) * 100.0;
-            if pct.abs() > self.rescale_max_pct.abs() {
-                self.rescale_max_pct = pct;
+            let (count, max_pct) = if n.from_receiver {
+                (&mut self.rescaled, &mut self.rescale_max_pct)
+            } else {
+                (&mut self.pos_rescaled, &mut self.pos_rescale_max_pct)
+            };
+            *count += 1;
+            if pct.abs() > max_pct.abs() {
+                *max_pct = pct;
             }
         }
         let seg = self.segments.len() as u32;
@@ -2077,6 +2122,8 @@ impl<S: TraceSink> Cleaner<S> {
             speed_scale_out_of_bounds: self.scale_oob,
             speed_scaled_to_chords: self.rescaled,
             speed_scale_max_pct: self.rescale_max_pct,
+            positions_speed_scaled_to_chords: self.pos_rescaled,
+            positions_speed_scale_max_pct: self.pos_rescale_max_pct,
             speeds_capped: self.speeds_capped,
             capped_gaps: std::mem::take(&mut self.capped_gaps),
             median_fix_interval_s: median_dt,
@@ -2098,18 +2145,37 @@ impl<S: TraceSink> Cleaner<S> {
     }
 }
 
+/// Two sides' chord rates that differ by more than this across the time between their
+/// midpoints, m/s², are taken as timing jitter rather than driving: twice the everyday
+/// `FILL_ACCEL_MPS2` (WLTC class 3's steepest is 1.58 m/s²).
+const JITTER_ACCEL_MPS2: f64 = 2.0 * FILL_ACCEL_MPS2;
+
 /// Speed at a fix from positions: the central difference where the intervals on both sides are
-/// alike, else the shorter side. With the time span it was taken over, s.
-fn speed_from_positions(back: Option<Interval>, fwd: Option<Interval>) -> Option<(f64, f64)> {
+/// alike, or where both are within `rhythm_s` and their rates differ by more than
+/// `JITTER_ACCEL_MPS2` allows; else the shorter side. With the time span it was taken over, s.
+fn speed_from_positions(
+    back: Option<Interval>,
+    fwd: Option<Interval>,
+    rhythm_s: f64,
+) -> Option<(f64, f64)> {
     let rate = |x: &Interval| (if x.dt > 0.0 { x.d / x.dt } else { 0.0 }, x.dt);
+    // Uneven sides within the logger's rhythm whose rates differ by more than driving does
+    // between their midpoints are the fixes' timing (whole-second stamps on a receiver that
+    // fixes when it can): the shorter side alone would carry all of that error.
+    let jitter = |b: &Interval, f: &Interval| {
+        b.dt.max(f.dt) <= rhythm_s
+            && (rate(b).0 - rate(f).0).abs() > JITTER_ACCEL_MPS2 * 0.5 * (b.dt + f.dt)
+    };
     match (back, fwd) {
-        (Some(b), Some(f)) => Some(if b.dt <= 2.0 * f.dt && f.dt <= 2.0 * b.dt {
-            ((b.d + f.d) / (b.dt + f.dt), b.dt + f.dt)
-        } else if b.dt < f.dt {
-            rate(&b)
-        } else {
-            rate(&f)
-        }),
+        (Some(b), Some(f)) => Some(
+            if (b.dt <= 2.0 * f.dt && f.dt <= 2.0 * b.dt) || jitter(&b, &f) {
+                ((b.d + f.d) / (b.dt + f.dt), b.dt + f.dt)
+            } else if b.dt < f.dt {
+                rate(&b)
+            } else {
+                rate(&f)
+            },
+        ),
         (Some(x), None) | (None, Some(x)) => Some(rate(&x)),
         (None, None) => None,
     }
@@ -2469,6 +2535,92 @@ mod tests {
         )
         .unwrap();
         assert!((tr.distance_m() - 600.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn uneven_sides_take_the_shorter_unless_their_rates_say_timing() {
+        let iv = |dt: f64, d: f64| Some(Interval::new(dt, d));
+        // garmin_xt_atrk.gpx, the fix at 72 s: 19.6 m in the 3 s before it, 20.5 m in the 1 s
+        // after (whole-second stamps; the next 1 s moves 0 m). 6.53 against 20.5 m/s across
+        // the 2 s between the sides' midpoints is 7.0 m/s², over the 3 m/s² driving gives:
+        // both sides, 40.1 m in 4 s.
+        let (v, span) = speed_from_positions(iv(3.0, 19.6), iv(1.0, 20.5), 5.0).unwrap();
+        assert!(
+            (v - 40.1 / 4.0).abs() < 1e-12 && span == 4.0,
+            "{v} over {span}"
+        );
+        // The same sides beyond the rhythm (a 6 s side): the shorter one.
+        assert_eq!(
+            speed_from_positions(iv(6.0, 39.2), iv(1.0, 20.5), 5.0),
+            Some((20.5, 1.0))
+        );
+        // Rates 10 and 11 m/s: 1 m/s across 3 s is driving, the shorter side tells it best.
+        assert_eq!(
+            speed_from_positions(iv(5.0, 50.0), iv(1.0, 11.0), 5.0),
+            Some((11.0, 1.0))
+        );
+        // 3 m/s² exactly is still driving: 10 and 14.5 m/s across 1.5 s.
+        assert_eq!(
+            speed_from_positions(iv(0.5, 5.0), iv(2.5, 36.25), 5.0),
+            Some((10.0, 0.5))
+        );
+        // Alike sides (within a factor 2): the central difference.
+        assert_eq!(
+            speed_from_positions(iv(1.0, 10.0), iv(2.0, 40.0), 0.0),
+            Some((50.0 / 3.0, 3.0))
+        );
+    }
+
+    #[test]
+    fn a_speed_from_positions_beside_receiver_speeds_is_not_scaled_by_them() {
+        // The first fix has no receiver speed: 12 m/s from its 12 m in 1 s. The receiver reads
+        // 10 m/s at every other fix, under the chords (off by default, distance-true would
+        // scale those). Scaled by the intervals to receiver fixes, the first fix would be
+        // 180 m over 11 + 14 × 10 m = × 1.19; it keeps its 12 m/s.
+        let mut f = vec![fx(0.0, 0.0, None)];
+        f.extend((1..=20).map(|k| fx(k as f64, 12.0 * k as f64, Some(10.0))));
+        let o = CleanOptions {
+            step_s: None,
+            ..CleanOptions::default()
+        };
+        let (tr, rep) = clean(&track(f), &o).unwrap();
+        assert_eq!(rep.positions_speed_scaled_to_chords, 0);
+        assert!(
+            (tr.points[0].speed_mps - 12.0).abs() < 0.01,
+            "{:?}",
+            tr.points[0]
+        );
+        assert!((tr.points[1].speed_mps - 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn speed_from_positions_is_scaled_to_the_chords_it_came_from() {
+        // Fixes 0.5 s and 2 s apart in turn, 5 m and 24 m: 10 and 12 m/s, too close to be
+        // timing, so each fix takes its 0.5 s side, 10 m/s, and the 2 s intervals' trapezoids
+        // come to 20 m of their 24 (25 m of every 29, −13.8 %). Fixes 15–24 see 15 intervals
+        // of each within ±15 (short of the last fix, which takes its 2 s side, 12 m/s):
+        // 435 m of chords over 375 m of trapezoid, × 1.16, 11.6 m/s.
+        let mut f = vec![fx(0.0, 0.0, None)];
+        for k in 0..40 {
+            let (t, x) = (f[f.len() - 1].time_s, f[f.len() - 1].lon_deg * 78_846.8);
+            let (dt, dx) = if k % 2 == 0 { (0.5, 5.0) } else { (2.0, 24.0) };
+            f.push(fx(t + dt, x + dx, None));
+        }
+        let o = CleanOptions {
+            step_s: None,
+            ..CleanOptions::default()
+        };
+        let (tr, rep) = clean(&track(f), &o).unwrap();
+        assert_eq!(rep.positions_speed_scaled_to_chords, 41);
+        assert_eq!((rep.speed_scaled_to_chords, rep.segments.len()), (0, 1));
+        for p in &tr.points[15..25] {
+            assert!((p.speed_mps - 11.6).abs() < 0.01, "{p:?}");
+        }
+        assert!((rep.positions_speed_scale_max_pct - 16.0).abs() < 0.5);
+        // The whole trace within 0.5 % of its 580 m (the ends' windows are one-sided).
+        let off = rep.distance_m / rep.path_length_m - 1.0;
+        assert!(off.abs() < 0.005, "{:.2} %", 100.0 * off);
+        assert!((rep.path_length_m - 580.0).abs() < 0.2);
     }
 
     #[test]
