@@ -25,20 +25,27 @@ use std::path::{Path, PathBuf};
 use crate::util;
 
 /// Files whose receiver speed integrates to a different length than the chords between their
-/// fixes (MTK, SkyTraq and Garmin loggers: 1–7 % under; the report's `distance_m` against
-/// `path_length_m`), run with `--distance-true`, which scales the receiver's speed to the chords
-/// over 15 intervals on each side. Without it each misses the 0.5 % length target.
+/// fixes (MTK, SkyTraq, Garmin, DG-100 and Lezyne loggers: 0.6–7 % under; the report's
+/// `distance_m` against `path_length_m`), run with `--distance-true`, which scales the
+/// receiver's speed to the chords over 15 intervals on each side. Without it each misses the
+/// 0.5 % length target.
 const DISTANCE_TRUE: &[&str] = &[
     "reference/dg-388.gpx",
+    "reference/skytraq-2.gpx",
+    "reference/skytraq-2.gpx",
+    "reference/track/dg100.gpx",
+    "reference/track/lezyne_super_gps-garmin_fit-sample-bad-endian.gpx",
     "reference/skytraq-miniHomer2_8.gpx",
     "reference/track/24173415.CSV",
     "reference/track/24173415.gpx",
     "reference/track/bike~gpx.gpx",
     "reference/track/bike~unicsv.csv",
     "reference/track/datalog.gpx",
+    "reference/track/dg100.gpx",
     "reference/track/garmin-oregon-700-output.gpx",
     "reference/track/garmin_g1000.csv",
     "reference/track/garmin_g1000~gpx.gpx",
+    "reference/track/lezyne_super_gps-garmin_fit-sample-bad-endian.gpx",
     "reference/track/mtk_logger.csv",
     "reference/track/mtk_logger.gpx",
     "reference/track/mtk_logger_gp245_fw_v2.gpx",
@@ -166,20 +173,12 @@ const NO_DRIVE: &[(&str, &str)] = &[
 /// miss, and says which of these meet their targets now.
 const KNOWN_MISSES: &[(&str, &str)] = &[
     (
-        "reference/skytraq-2.gpx",
-        "the receiver reads 0–1 km/h while the positions creep 127 m in 5 min (drift or a slow walk)",
-    ),
-    (
-        "reference/track/dg100.gpx",
-        "3 of 13 segments 0.6–1.0 % short: the receiver speed under the chords",
-    ),
-    (
         "reference/track/kalman_prefilter_edge_out.gpx",
         "a 114 m synthetic filter test of 5 fixes: the receiver reads 1.2 m/s at a fix 13 m from the next one 1 s later; 8 % short",
     ),
     (
         "reference/track/lezyne_super_gps-garmin_fit-sample-bad-endian.gpx",
-        "receiver speed 2–6 % under the chords (with --distance-true 0.9 % is left)",
+        "receiver speed 2–6 % under the chords; with --distance-true (run so) 1.0 % of the first segment is left",
     ),
 ];
 

@@ -1690,19 +1690,26 @@ impl<S: TraceSink> Cleaner<S> {
                 .and_then(|j| self.raw.get(j).copied());
             speed_from_positions(back, fwd, 2.0 * self.o.min_gap_s)
         };
-        // A receiver's speed is scaled over every interval up to 3 × `min_gap_s`; a speed from
-        // positions only over the logger's rhythm between other speeds from positions, where
-        // the profile is the straight line between the fixes' speeds (a gap's fill covers its
-        // distance already, and a receiver's speed says nothing of the central differences).
+        // Scaled over the logger's rhythm (intervals up to `min_gap_s`), where the profile is
+        // the straight line between the fixes' speeds: a gap's fill covers its distance
+        // already. A receiver's speed with no such interval in reach (a 5 s logger) over the
+        // gaps up to 3 × `min_gap_s`, so that its fills start from speeds that fit them. A
+        // speed from positions only beside other speeds from positions: a receiver's says
+        // nothing of the central differences.
         let positions_node = self.nodes.get(k).is_some_and(|n| !n.from_receiver);
         let min_gap_s = self.o.min_gap_s;
-        let counts = |t: &ScaleTerm| !positions_node || (t.positions && t.dt_s <= min_gap_s);
-        let (mut chord_m, mut integral_m) = (0.0, 0.0);
+        // (chord, trapezoid) over the rhythm, and over every interval in reach.
+        let (mut short, mut wide) = ((0.0, 0.0), (0.0, 0.0));
         let mut add = |t: ScaleTerm| {
-            if counts(&t) {
-                chord_m += t.chord_m;
-                integral_m += t.trapezoid_m;
+            if positions_node && !t.positions {
+                return;
             }
+            if t.dt_s <= min_gap_s {
+                short.0 += t.chord_m;
+                short.1 += t.trapezoid_m;
+            }
+            wide.0 += t.chord_m;
+            wide.1 += t.trapezoid_m;
         };
         // Behind: the intervals still held, then those passed on, up to a break in the run.
         let mut count = 0;
@@ -1739,6 +1746,11 @@ impl<S: TraceSink> Cleaner<S> {
             return;
         };
         node.scaled = true;
+        let (chord_m, integral_m) = if short != (0.0, 0.0) || positions_node {
+            short
+        } else {
+            wide
+        };
         if chord_m == 0.0 && integral_m == 0.0 {
             return;
         }
@@ -2711,6 +2723,37 @@ mod tests {
         let (tr, rep) = clean_with(&track(f), &o, true).unwrap();
         assert_eq!(rep.speed_scale_out_of_bounds, 6);
         assert!(tr.points.iter().all(|p| (p.speed_mps - 3.0).abs() < 1e-4));
+    }
+
+    #[test]
+    fn distance_true_scales_over_the_rhythm_and_over_gaps_only_without_one() {
+        // 1 Hz, the receiver reads 10 m/s over chords of 11 m, and one 6 s gap in the middle
+        // covers only 30 m (a stop: ramps at (11² + 11²) / 60 = 4.03 m/s² fit in 5.45 s). The
+        // gap's own fill covers its 30 m: over the 1 s intervals the scale is 11 / 10, 11 m/s
+        // at every fix. Were the gap counted, a fix beside it would read 10 × (14 × 11 + 30) /
+        // (14 × 10 + 60) = 9.2 m/s.
+        let mut f: Vec<Fix> = (0..=15)
+            .map(|i| fx(i as f64, 11.0 * i as f64, Some(10.0)))
+            .collect();
+        f.extend((0..=15).map(|i| fx(21.0 + i as f64, 195.0 + 11.0 * i as f64, Some(10.0))));
+        let o = CleanOptions {
+            step_s: None,
+            ..CleanOptions::default()
+        };
+        let (tr, rep) = clean_with(&track(f), &o, true).unwrap();
+        assert_eq!((rep.speed_scaled_to_chords, rep.gaps.idle.count), (32, 1));
+        for p in &tr.points {
+            assert!((p.speed_mps - 11.0).abs() < 0.01, "{p:?}");
+        }
+        // A 5 s logger has no interval within the rhythm: its gaps up to 3 × `min_gap_s`
+        // give the scale, 55 m over a trapezoid of 50, 11 m/s.
+        let f: Vec<Fix> = (0..8)
+            .map(|i| fx(5.0 * i as f64, 55.0 * i as f64, Some(10.0)))
+            .collect();
+        let (tr, _) = clean_with(&track(f), &o, true).unwrap();
+        for p in &tr.points {
+            assert!((p.speed_mps - 11.0).abs() < 0.01, "{p:?}");
+        }
     }
 
     #[test]
