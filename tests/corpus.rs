@@ -178,7 +178,7 @@ const KNOWN_MISSES: &[(&str, &str)] = &[
     ),
     (
         "reference/track/lezyne_super_gps-garmin_fit-sample-bad-endian.gpx",
-        "receiver speed 2–6 % under the chords; with --distance-true (run so) 1.0 % of the first segment is left",
+        "receiver speed 2–6 % under the chords, run with --distance-true: segment 0 is 1.0 % short, of which 11 m in its last fix, 19.1 m from the one 1 s before at 8 m/s, the start of a 155 m position step that splits the trace",
     ),
 ];
 
