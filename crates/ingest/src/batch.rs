@@ -62,6 +62,16 @@ pub fn read_bytes(
     format: Format,
     opts: &ReadOptions,
 ) -> Result<Vec<Track>, IngestError> {
+    if let (Format::Csv | Format::Gpx | Format::Nmea, Some((text, name))) =
+        (format, crate::detect::utf16_text(data))
+    {
+        let mut tracks = read_bytes(text.as_bytes(), origin, format, opts)?;
+        for t in &mut tracks {
+            t.warnings
+                .insert(0, format!("{origin}: {name} text, read as UTF-8"));
+        }
+        return Ok(tracks);
+    }
     match format {
         Format::Csv => crate::gpscsv::read_csv(data, origin, &opts.csv),
         Format::Gpx => crate::gpx::read_gpx(data, origin),
@@ -317,6 +327,10 @@ pub fn stream_path<S: TraceSink>(
         Ok(x) => x,
         Err(e) => return outcome(None, Err(e)),
     };
+    if crate::detect::utf16_text(&head[..head.len().min(2)]).is_some() {
+        // The streaming readers take UTF-8: decoded whole.
+        return whole(open);
+    }
     let origin = path.display().to_string();
     let input = std::io::Cursor::new(head).chain(file);
     let streamed = match format {
@@ -693,6 +707,35 @@ mod tests {
         }
         let f = temp("n.nmea", &nmea);
         assert_eq!(same_as_whole(&f.0), 1);
+    }
+
+    #[test]
+    fn a_utf16_file_reads_as_its_utf8_text_with_a_warning() {
+        let mut csv = String::from("time,lat,lon,speed_kmh\r\n");
+        for i in 0..20 {
+            csv += &format!(
+                "{},{:.7},8.0,36\r\n",
+                1000 + i,
+                47.0 + 10.0 * f64::from(i) / 111_195.0
+            );
+        }
+        let utf8 = temp("u8.csv", &csv);
+        let utf16 = temp("u16.csv", "");
+        let mut b = vec![0xFF, 0xFE];
+        b.extend(csv.encode_utf16().flat_map(u16::to_le_bytes));
+        std::fs::write(&utf16.0, b).unwrap();
+        let (read, o) = (ReadOptions::default(), CleanOptions::default());
+        let plain = ingest_path(&utf8.0, &read, &o).tracks.unwrap();
+        let wide = ingest_path(&utf16.0, &read, &o).tracks.unwrap();
+        let (plain, wide) = (plain[0].as_ref().unwrap(), wide[0].as_ref().unwrap());
+        assert_eq!(plain.trace.points, wide.trace.points);
+        let origin = utf16.0.display().to_string();
+        assert_eq!(
+            wide.report.warnings.first(),
+            Some(&format!("{origin}: UTF-16LE text, read as UTF-8"))
+        );
+        // Streamed, it is read whole, to the same trace.
+        assert_eq!(same_as_whole(&utf16.0), 1);
     }
 
     #[test]

@@ -54,6 +54,9 @@ pub fn detect(path: &Path, head: &[u8]) -> Format {
     if head.starts_with(MCAP_MAGIC) {
         return Format::Mcap;
     }
+    if let Some((text, _)) = utf16_text(head) {
+        return detect(path, text.as_bytes());
+    }
     let text = String::from_utf8_lossy(&head[..head.len().min(8192)]);
     let t = text.trim_start_matches('\u{feff}').trim_start();
     if t.starts_with("<?xml") || t.starts_with("<gpx") {
@@ -89,6 +92,25 @@ fn is_nmea_sentence(l: &str) -> bool {
         && b[6] == b','
 }
 
+/// The text of UTF-16 bytes that begin with a byte-order mark (Windows tools write GPS logs so),
+/// with the encoding's name; `None` for anything else. An odd last byte (a file cut short) and
+/// unpaired surrogates become U+FFFD.
+pub fn utf16_text(data: &[u8]) -> Option<(String, &'static str)> {
+    let (unit, name): (fn([u8; 2]) -> u16, _) = match data {
+        [0xFF, 0xFE, ..] => (u16::from_le_bytes, "UTF-16LE"),
+        [0xFE, 0xFF, ..] => (u16::from_be_bytes, "UTF-16BE"),
+        _ => return None,
+    };
+    let units = data[2..].chunks(2).map(|c| match c {
+        [a, b] => unit([*a, *b]),
+        _ => 0xFFFD,
+    });
+    let text = char::decode_utf16(units)
+        .map(|c| c.unwrap_or(char::REPLACEMENT_CHARACTER))
+        .collect();
+    Some((text, name))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -112,5 +134,41 @@ mod tests {
         );
         assert_eq!(detect(Path::new("a.GPX"), b"garbage"), Format::Gpx);
         assert_eq!(detect(Path::new("a.bin"), b"lat,lon,time\n"), Format::Csv);
+    }
+
+    /// `text` as UTF-16 with its byte-order mark, little- or big-endian.
+    fn utf16(text: &str, le: bool) -> Vec<u8> {
+        let mut b = if le {
+            vec![0xFF, 0xFE]
+        } else {
+            vec![0xFE, 0xFF]
+        };
+        for u in text.encode_utf16() {
+            b.extend(if le { u.to_le_bytes() } else { u.to_be_bytes() });
+        }
+        b
+    }
+
+    #[test]
+    fn utf16_text_is_decoded_and_detected_by_its_content() {
+        // A character outside the BMP (a surrogate pair), as GPSBabel's
+        // testsupplementalplane.nmea has in a waypoint name.
+        let text = "$GPWPL,3605.441,N,08640.773,W,GC1A37\u{1F601}*57\n";
+        for le in [true, false] {
+            let b = utf16(text, le);
+            let (decoded, name) = utf16_text(&b).unwrap();
+            assert_eq!(decoded, text);
+            assert_eq!(name, if le { "UTF-16LE" } else { "UTF-16BE" });
+            assert_eq!(detect(Path::new("x.txt"), &b), Format::Nmea);
+        }
+        let gpx = utf16("<?xml version=\"1.0\"?><gpx>", true);
+        assert_eq!(detect(Path::new("x.txt"), &gpx), Format::Gpx);
+        // A file cut inside a code unit: the odd byte is U+FFFD, the rest kept.
+        let mut cut = utf16("ab", true);
+        cut.push(0x41);
+        assert_eq!(utf16_text(&cut).unwrap().0, "ab\u{FFFD}");
+        // UTF-8 (with or without its own mark) is not UTF-16.
+        assert!(utf16_text(b"\xef\xbb\xbf<gpx").is_none());
+        assert!(utf16_text(b"lat,lon").is_none());
     }
 }
