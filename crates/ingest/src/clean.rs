@@ -10,6 +10,7 @@ use std::collections::VecDeque;
 
 use geo::{Distance, Geodesic, Point};
 
+use crate::spread::Spread;
 use crate::trace::{Trace, TracePoint};
 use crate::{Fix, IngestError, Track};
 
@@ -1424,6 +1425,7 @@ pub struct Cleaner<S: TraceSink> {
     fixes_read: usize,
     dropped: Dropped,
     notes: Notes,
+    spread: Spread,
     filter: Filter,
     kept_buf: Vec<KeptFix>,
     /// Kept fixes whose speed or outgoing interval is not decided yet (at most three).
@@ -1491,6 +1493,7 @@ impl<S: TraceSink> Cleaner<S> {
             fixes_read: 0,
             dropped: Dropped::default(),
             notes: Notes::default(),
+            spread: Spread::default(),
             filter: Filter::default(),
             kept_buf: Vec::new(),
             nodes: VecDeque::new(),
@@ -1552,6 +1555,13 @@ impl<S: TraceSink> Cleaner<S> {
     /// Takes the next fix in log order.
     pub fn push(&mut self, f: &Fix) {
         self.fixes_read += 1;
+        let mut spread = std::mem::take(&mut self.spread);
+        spread.push(f, &mut |g| self.filter_fix(g));
+        self.spread = spread;
+    }
+
+    /// First stage, after whole seconds are spread: the filter.
+    fn filter_fix(&mut self, f: &Fix) {
         let mut out = FilterOut {
             dropped: &mut self.dropped,
             notes: &mut self.notes,
@@ -2061,6 +2071,15 @@ impl<S: TraceSink> Cleaner<S> {
     /// No more fixes: decides what was held back and gives the report. Errors when fewer than
     /// two samples came out.
     pub fn finish(mut self) -> Result<CleanReport, IngestError> {
+        let mut spread = std::mem::take(&mut self.spread);
+        spread.finish(&mut |g| self.filter_fix(g));
+        if let Some(rate) = spread.first_rate {
+            self.notes.push(format!(
+                "times are whole seconds with {rate} fixes in most seconds: {} fixes spread \
+                 evenly within their second ({rate} Hz)",
+                spread.moved
+            ));
+        }
         let mut out = FilterOut {
             dropped: &mut self.dropped,
             notes: &mut self.notes,
@@ -2210,7 +2229,10 @@ fn receiver_agrees(v: f64, p: f64, span_s: f64, f: &Fix, o: &CleanOptions) -> bo
     if span_s <= 0.0 || span_s > 2.0 * o.min_gap_s {
         return true;
     }
-    let noise = 2.0 * std::f64::consts::SQRT_2 * noise_m(f, o) / span_s;
+    // Errors of fixes under a second apart are not independent (the receiver's own filter
+    // carries them over): no less than a second's worth of scatter is allowed for, and no
+    // more, so that a 10 Hz log's 0.2 s spans do not excuse any speed at all.
+    let noise = 2.0 * std::f64::consts::SQRT_2 * noise_m(f, o) / span_s.max(1.0);
     // Within the span the speed may change by up to half the span at the acceleration bound
     // (a start from standstill moves the positions on while the receiver still reads 0).
     let change = 0.5 * o.max_accel_mps2 * span_s;
@@ -2547,6 +2569,20 @@ mod tests {
         )
         .unwrap();
         assert!((tr.distance_m() - 600.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_receiver_speed_is_judged_over_no_less_than_a_second_of_scatter() {
+        // skytraq-miniHomer2_8.gpx at 10 Hz: the receiver reads 57 m/s while the fixes move
+        // 0.26 m in 0.2 s (1.3 m/s). Allowed: 2√2 × 5 m over 1 s (14.1 m/s, not 141 over the
+        // 0.2 s), 0.5 × 10 m/s² × 0.2 s (1 m/s), 30 % of 57 (17.1): 32.2 m/s < 55.7 m/s.
+        let f = fx(0.0, 0.0, Some(57.0));
+        let o = CleanOptions::default();
+        assert!(!receiver_agrees(57.0, 1.3, 0.2, &f, &o));
+        // Over 1 s and more the scatter is as before, over the span: 20 against 2 m/s over
+        // 2 s is within 7.1 + 10 + 6 = 23.1 m/s; 30 against 2 is not within 7.1 + 10 + 9.
+        assert!(receiver_agrees(20.0, 2.0, 2.0, &f, &o));
+        assert!(!receiver_agrees(30.0, 2.0, 2.0, &f, &o));
     }
 
     #[test]

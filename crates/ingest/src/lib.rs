@@ -14,6 +14,7 @@ pub mod names;
 mod nmea;
 mod privacy;
 pub mod quality;
+mod spread;
 mod trace;
 pub mod ulog;
 #[cfg(feature = "mcap")]
