@@ -2586,6 +2586,26 @@ mod tests {
     }
 
     #[test]
+    fn ten_fixes_a_second_under_one_stamp_are_all_kept() {
+        // 10 Hz at 10 m/s, each second's fixes stamped with the whole second: spread a tenth
+        // apart, none is a repeated time, and the trace covers the 79 m from first to last.
+        let f: Vec<Fix> = (0..80)
+            .map(|i| fx((i / 10) as f64, i as f64, Some(10.0)))
+            .collect();
+        let o = CleanOptions {
+            step_s: None,
+            ..CleanOptions::default()
+        };
+        let (tr, rep) = clean(&track(f), &o).unwrap();
+        assert_eq!((rep.fixes_kept, rep.dropped.duplicate_time), (80, 0));
+        assert!((tr.points[79].time_s - 7.9).abs() < 1e-9);
+        assert!((segment_distance_m(&tr.points) - 79.0).abs() < 0.01);
+        assert!(rep.warnings.iter().any(|w| w
+            == "times are whole seconds with 10 fixes in most seconds: 72 fixes spread evenly \
+                within their second (10 Hz)"));
+    }
+
+    #[test]
     fn uneven_sides_take_the_shorter_unless_their_rates_say_timing() {
         let iv = |dt: f64, d: f64| Some(Interval::new(dt, d));
         // garmin_xt_atrk.gpx, the fix at 72 s: 19.6 m in the 3 s before it, 20.5 m in the 1 s
