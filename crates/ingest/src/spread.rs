@@ -27,6 +27,8 @@ pub(crate) struct Spread {
     ahead: VecDeque<Group>,
     /// Row counts of the last `REACH` seconds passed on, and whether each was a whole second.
     behind: VecDeque<(usize, bool)>,
+    /// Some second has been passed on.
+    started: bool,
     /// The rate of the first spread, for the note.
     pub(crate) first_rate: Option<usize>,
     /// Fixes whose time was moved.
@@ -69,8 +71,9 @@ impl Spread {
         // Whole seconds only, and only among whole seconds: a log with fractional stamps that
         // lands on a whole one now and then is not stamping seconds.
         let whole = |g: &Group| g.first().is_some_and(|f| f.time_s.fract() == 0.0);
+        let this_whole = whole(&g);
         let all_whole =
-            whole(&g) && self.behind.iter().all(|&(_, w)| w) && self.ahead.iter().all(whole);
+            this_whole && self.behind.iter().all(|&(_, w)| w) && self.ahead.iter().all(whole);
         let around = self
             .behind
             .iter()
@@ -80,7 +83,8 @@ impl Spread {
         if let Some(rate) = rate(around).filter(|_| all_whole) {
             self.spread(&mut g, rate);
         }
-        self.behind.push_back((g.len(), whole(&g)));
+        self.started = true;
+        self.behind.push_back((g.len(), this_whole));
         if self.behind.len() > REACH {
             self.behind.pop_front();
         }
@@ -90,8 +94,9 @@ impl Spread {
     }
 
     /// Row `i` of `k` at +i / max(k, rate) s: a second with fewer rows than the rate (a
-    /// dropped fix) keeps the rate's spacing. Only rows that are not all one position (a
-    /// receiver repeating its fix is a duplicate, which the cleaner drops).
+    /// dropped fix) keeps the rate's spacing; the track's first second, when short, ends its
+    /// second (the log began part way in), as the CSV reader places it. Only rows that are not
+    /// all one position (a receiver repeating its fix is a duplicate, which the cleaner drops).
     fn spread(&mut self, g: &mut Group, rate: usize) {
         let k = g.len();
         let moves = g
@@ -101,14 +106,19 @@ impl Spread {
             return;
         }
         let step = 1.0 / k.max(rate) as f64;
-        for (i, f) in g.iter_mut().enumerate().skip(1) {
-            let dt = i as f64 * step;
+        let lead = if self.started {
+            0
+        } else {
+            rate.saturating_sub(k)
+        };
+        for (i, f) in g.iter_mut().enumerate() {
+            let dt = (lead + i) as f64 * step;
             f.time_s += dt;
             if let Some(u) = f.utc_s.as_mut() {
                 *u += dt;
             }
         }
-        self.moved += k - 1;
+        self.moved += if lead > 0 { k } else { k - 1 };
         self.first_rate.get_or_insert(rate);
     }
 }
@@ -174,6 +184,23 @@ mod tests {
         // 9 rows at a rate of 10: a tenth apart, the last tenth empty.
         assert!((times[times.len() - 1] - 11.8).abs() < 1e-12);
         assert_eq!((s.first_rate, s.moved), (Some(10), 5 * 9 + 8));
+    }
+
+    #[test]
+    fn a_short_first_second_ends_its_second() {
+        // The CSV reader's case (tests/formats.rs): 4 rows at the end of second 100, then
+        // four seconds of 10: 100.6 … 104.9, 44 fixes a tenth apart.
+        let mut f = Vec::new();
+        for (sec, n) in [(100, 4), (101, 10), (102, 10), (103, 10), (104, 10)] {
+            for _ in 0..n {
+                f.push(fx(sec as f64, f.len() as f64));
+            }
+        }
+        let (times, s) = run(&f);
+        for (i, t) in times.iter().enumerate() {
+            assert!((t - (100.6 + 0.1 * i as f64)).abs() < 1e-9, "#{i}: {t}");
+        }
+        assert_eq!(s.moved, 4 + 4 * 9);
     }
 
     #[test]
