@@ -327,7 +327,7 @@ pub fn stream_path<S: TraceSink>(
         Ok(x) => x,
         Err(e) => return outcome(None, Err(e)),
     };
-    if crate::detect::utf16_text(&head[..head.len().min(2)]).is_some() {
+    if crate::detect::utf16_bom(&head).is_some() {
         // The streaming readers take UTF-8: decoded whole.
         return whole(open);
     }

@@ -1630,7 +1630,8 @@ impl<S: TraceSink> Cleaner<S> {
         }
     }
 
-    fn decide_speed(&mut self, i: usize) {
+    /// Speed from positions at node `i`, from the intervals on either side of it within its run.
+    fn positions_speed_at(&self, i: usize) -> Option<(f64, f64)> {
         let back = i
             .checked_sub(1)
             .filter(|&j| self.same_run(j))
@@ -1638,7 +1639,11 @@ impl<S: TraceSink> Cleaner<S> {
         let fwd = Some(i)
             .filter(|&j| self.same_run(j))
             .and_then(|j| self.raw.get(j).copied());
-        let from_positions = speed_from_positions(back, fwd, 2.0 * self.o.min_gap_s);
+        speed_from_positions(back, fwd, 2.0 * self.o.min_gap_s)
+    }
+
+    fn decide_speed(&mut self, i: usize) {
+        let from_positions = self.positions_speed_at(i);
         let o = &self.o;
         let distance_true = self.distance_true;
         let Some(node) = self.nodes.get_mut(i) else {
@@ -1690,16 +1695,6 @@ impl<S: TraceSink> Cleaner<S> {
         if self.nodes.get(k).is_none_or(|n| n.scaled) {
             return;
         }
-        let from_positions = {
-            let back = k
-                .checked_sub(1)
-                .filter(|&j| self.same_run(j))
-                .and_then(|j| self.raw.get(j).copied());
-            let fwd = Some(k)
-                .filter(|&j| self.same_run(j))
-                .and_then(|j| self.raw.get(j).copied());
-            speed_from_positions(back, fwd, 2.0 * self.o.min_gap_s)
-        };
         // Scaled over the logger's rhythm (intervals up to `min_gap_s`), where the profile is
         // the straight line between the fixes' speeds: a gap's fill covers its distance
         // already. A receiver's speed with no such interval in reach (a 5 s logger) over the
@@ -1707,6 +1702,12 @@ impl<S: TraceSink> Cleaner<S> {
         // speed from positions only beside other speeds from positions: a receiver's says
         // nothing of the central differences.
         let positions_node = self.nodes.get(k).is_some_and(|n| !n.from_receiver);
+        // What a receiver's speed falls back to when its factor is out of bounds.
+        let fallback = if positions_node {
+            None
+        } else {
+            self.positions_speed_at(k)
+        };
         let min_gap_s = self.o.min_gap_s;
         // (chord, trapezoid) over the rhythm, and over every interval in reach.
         let (mut short, mut wide) = ((0.0, 0.0), (0.0, 0.0));
@@ -1769,7 +1770,7 @@ impl<S: TraceSink> Cleaner<S> {
             node.speed_mps = node.base_mps * scale;
             node.rescaled = true;
             node.scale = scale;
-        } else if let Some((p, _)) = from_positions.filter(|_| node.from_receiver) {
+        } else if let Some((p, _)) = fallback {
             node.speed_mps = p;
             node.from_receiver = false;
             node.scale_out_of_bounds = true;

@@ -92,14 +92,24 @@ fn is_nmea_sentence(l: &str) -> bool {
         && b[6] == b','
 }
 
+/// The UTF-16 encoding whose byte-order mark `data` begins with.
+pub fn utf16_bom(data: &[u8]) -> Option<&'static str> {
+    match data {
+        [0xFF, 0xFE, ..] => Some("UTF-16LE"),
+        [0xFE, 0xFF, ..] => Some("UTF-16BE"),
+        _ => None,
+    }
+}
+
 /// The text of UTF-16 bytes that begin with a byte-order mark (Windows tools write GPS logs so),
 /// with the encoding's name; `None` for anything else. An odd last byte (a file cut short) and
 /// unpaired surrogates become U+FFFD.
 pub fn utf16_text(data: &[u8]) -> Option<(String, &'static str)> {
-    let (unit, name): (fn([u8; 2]) -> u16, _) = match data {
-        [0xFF, 0xFE, ..] => (u16::from_le_bytes, "UTF-16LE"),
-        [0xFE, 0xFF, ..] => (u16::from_be_bytes, "UTF-16BE"),
-        _ => return None,
+    let name = utf16_bom(data)?;
+    let unit: fn([u8; 2]) -> u16 = if name == "UTF-16LE" {
+        u16::from_le_bytes
+    } else {
+        u16::from_be_bytes
     };
     let units = data[2..].chunks(2).map(|c| match c {
         [a, b] => unit([*a, *b]),
