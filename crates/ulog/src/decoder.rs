@@ -438,6 +438,11 @@ impl Decoder {
         &self.formats
     }
 
+    /// The format definitions, moved out: for a reader that is done with the decoder.
+    pub(crate) fn take_formats(&mut self) -> HashMap<String, Format> {
+        std::mem::take(&mut self.formats)
+    }
+
     /// Subscription number `ix` (from [`RawMessage::sub`]).
     pub fn subscription_at(&self, ix: u32) -> Option<&Subscription> {
         self.subs.get(ix as usize)

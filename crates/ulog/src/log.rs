@@ -557,13 +557,10 @@ impl<'a> Builder<'a> {
         }
     }
 
-    fn finish(mut self, dec: &Decoder) -> Ulog<'a> {
+    /// The log, with the decoder's formats moved into it (the decoder is done).
+    fn finish(mut self, dec: &mut Decoder) -> Ulog<'a> {
         let l = &mut self.log;
-        l.formats = dec
-            .formats()
-            .iter()
-            .map(|(k, f)| (k.clone(), f.clone()))
-            .collect();
+        l.formats = dec.take_formats().into_iter().collect();
         l.datasets.retain(|d| !d.is_empty());
         l.datasets
             .sort_by(|a, b| (&a.name, a.multi_id).cmp(&(&b.name, b.multi_id)));
@@ -603,7 +600,7 @@ impl Ulog<'static> {
                 None => break,
             }
         }
-        Ok(b.finish(r.decoder()))
+        Ok(b.finish(r.decoder_mut()))
     }
 
     /// Reads a file into memory and parses it.
@@ -657,7 +654,7 @@ impl<'a> Ulog<'a> {
                 }
             }
         }
-        Ok(b.finish(&dec))
+        Ok(b.finish(&mut dec))
     }
 
     /// The same log with its samples copied out of the input.

@@ -187,7 +187,11 @@ fn key_value(b: &[u8]) -> Result<(String, String, InfoValue), String> {
     let key = b
         .get(1..1 + key_len)
         .ok_or_else(|| format!("key length {key_len} beyond the message"))?;
-    let key = utf8_ignore(key);
+    // Borrowed when valid UTF-8 (always, in a sound log): the parts are the only copies.
+    let key: std::borrow::Cow<'_, str> = match std::str::from_utf8(key) {
+        Ok(k) => k.into(),
+        Err(_) => utf8_ignore(key).into(),
+    };
     let mut split = key.split(' ');
     let type_name = split.next().unwrap_or_default().to_string();
     let name = split

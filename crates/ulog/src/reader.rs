@@ -143,6 +143,10 @@ impl<R: Read> StreamReader<R> {
         &self.decoder
     }
 
+    pub(crate) fn decoder_mut(&mut self) -> &mut Decoder {
+        &mut self.decoder
+    }
+
     fn fill(&mut self, need: usize) -> Result<(), UlogError> {
         if self.start > 0 && (self.start >= self.buf.len() / 2 || self.end + need > self.buf.len())
         {
