@@ -7,7 +7,8 @@
    FASTSim's bundled Renault Zoe there): this times one forward run over 1370 samples each.
 2. Reading a ULog's GPS topic into pyarrow: `drivecycle.read_ulog(path, topics=[GPS])` against
    `pyulog.ULog(path, [GPS])` plus building a pyarrow table of its arrays (what a notebook
-   needs to get to the same table).
+   needs to get to the same table). And every topic: `drivecycle.read_ulog(path)` against
+   `pyulog.ULog(path)` and a table of each of its datasets.
 
 Prints median and min of N runs for each and the ratios. Needs `pip install fastsim pyulog`
 and the package installed (scripts/python-test.sh or `maturin develop --release` in python/).
@@ -95,6 +96,26 @@ def main() -> int:
     with_pyulog(None)
     py = timed(with_pyulog, a.runs)
     line("pyulog.ULog(path, [topic]) + pa.table(data)", *py)
+    print(f"  ratio pyulog / drivecycle (median): {py[0] / ours[0]:.1f}x")
+
+    every = drivecycle.read_ulog(ulog)
+    rows = sum(t.num_rows for t in every.values())
+    print(f"\nevery topic of {ulog.name} into pyarrow ({len(every)} tables, {rows} rows), {a.runs} runs")
+    ours = timed(lambda _: drivecycle.read_ulog(ulog), a.runs)
+    line("drivecycle.read_ulog(path)", *ours)
+
+    def every_with_pyulog(_):
+        u = pyulog.ULog(str(ulog))
+        return {
+            d.name if d.multi_id == 0 else f"{d.name}_{d.multi_id}": pa.table(
+                {k: v for k, v in d.data.items() if not k.startswith("_padding")}
+            )
+            for d in u.data_list
+        }
+
+    every_with_pyulog(None)
+    py = timed(every_with_pyulog, a.runs)
+    line("pyulog.ULog(path) + pa.table(data) of each dataset", *py)
     print(f"  ratio pyulog / drivecycle (median): {py[0] / ours[0]:.1f}x")
     return 0
 

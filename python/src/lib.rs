@@ -72,15 +72,17 @@ fn read_ulog<'py>(
         };
         let log =
             Ulog::parse_with(&data, &path.display().to_string(), &opts).map_err(|e| error(&e))?;
+        // Every field decoded window by window of the file, on several threads for a large log.
         log.datasets
             .iter()
-            .map(|d| {
+            .zip(log.columns())
+            .map(|(d, cols)| {
                 let key = if d.multi_id == 0 {
                     d.name.clone()
                 } else {
                     format!("{}_{}", d.name, d.multi_id)
                 };
-                tables::dataset(d).map(|b| (key, b))
+                tables::dataset(d, cols).map(|b| (key, b))
             })
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| fail(format!("{}: {e}", path.display())))

@@ -12,7 +12,7 @@ use arrow_schema::{ArrowError, Field, Schema};
 use drivecycle_cycle::{Cycle, MicroTrip, KMH_PER_MPS};
 use drivecycle_sim::Step;
 use drivecycle_trace::Trace;
-use drivecycle_ulog::{BaseType, Dataset};
+use drivecycle_ulog::{Column, Dataset};
 use pyo3::PyErr;
 
 fn arrow_err(e: ArrowError) -> PyErr {
@@ -31,51 +31,35 @@ fn batch(
     RecordBatch::try_new(Arc::new(schema), cols.into_iter().map(|(_, a)| a).collect())
 }
 
-/// Field at `off` of every sample, decoded by `conv` from its `N` little-endian bytes (a short
-/// row, which the reader never hands out, reads as zero).
-fn column<T: Default, const N: usize>(
-    d: &Dataset<'_>,
-    off: usize,
-    conv: fn([u8; N]) -> T,
-) -> Vec<T> {
-    d.rows()
-        .map(|r| {
-            r.get(off..off + N)
-                .and_then(|s| <[u8; N]>::try_from(s).ok())
-                .map_or_else(T::default, conv)
-        })
-        .collect()
-}
-
-/// One topic instance: a column per flattened field (pyulog's names, `_padding` left out),
-/// `timestamp` as int64 µs, `bool` as Arrow booleans (non-zero is true).
-pub fn dataset(d: &Dataset<'_>) -> Result<RecordBatch, ArrowError> {
+/// One topic instance from its columns ([`drivecycle_ulog::Ulog::columns`]): a column per
+/// flattened field (pyulog's names, `_padding` left out), `timestamp` as int64 µs, `bool` as
+/// Arrow booleans (non-zero is true). The value vectors become the arrays' buffers, uncopied
+/// (but for the booleans, which Arrow packs into bits).
+pub fn dataset(d: &Dataset<'_>, cols: Vec<Column>) -> Result<RecordBatch, ArrowError> {
     let mut names: Vec<String> = Vec::new();
     let mut arrays: Vec<ArrayRef> = Vec::new();
-    for f in d.fields() {
+    for (f, c) in d.fields().iter().zip(cols) {
         if f.name.starts_with("_padding") {
             continue;
         }
-        let o = f.offset;
-        let a: ArrayRef = match f.ty {
-            BaseType::UInt64 if f.name == "timestamp" => {
-                Arc::new(Int64Array::from(column(d, o, |b| {
-                    u64::from_le_bytes(b) as i64
-                })))
-            }
-            BaseType::Int8 => Arc::new(Int8Array::from(column(d, o, i8::from_le_bytes))),
-            BaseType::UInt8 | BaseType::Char => {
-                Arc::new(UInt8Array::from(column(d, o, u8::from_le_bytes)))
-            }
-            BaseType::Bool => Arc::new(BooleanArray::from(column(d, o, |b: [u8; 1]| b[0] != 0))),
-            BaseType::Int16 => Arc::new(Int16Array::from(column(d, o, i16::from_le_bytes))),
-            BaseType::UInt16 => Arc::new(UInt16Array::from(column(d, o, u16::from_le_bytes))),
-            BaseType::Int32 => Arc::new(Int32Array::from(column(d, o, i32::from_le_bytes))),
-            BaseType::UInt32 => Arc::new(UInt32Array::from(column(d, o, u32::from_le_bytes))),
-            BaseType::Int64 => Arc::new(Int64Array::from(column(d, o, i64::from_le_bytes))),
-            BaseType::UInt64 => Arc::new(UInt64Array::from(column(d, o, u64::from_le_bytes))),
-            BaseType::Float => Arc::new(Float32Array::from(column(d, o, f32::from_le_bytes))),
-            BaseType::Double => Arc::new(Float64Array::from(column(d, o, f64::from_le_bytes))),
+        let a: ArrayRef = match c {
+            // In place: u64 and i64 have one size, so the collect reuses the allocation.
+            Column::UInt64(v) if f.name == "timestamp" => Arc::new(Int64Array::from(
+                v.into_iter().map(|t| t as i64).collect::<Vec<i64>>(),
+            )),
+            Column::Int8(v) => Arc::new(Int8Array::from(v)),
+            Column::UInt8(v) | Column::Char(v) => Arc::new(UInt8Array::from(v)),
+            Column::Bool(v) => Arc::new(BooleanArray::from(
+                v.iter().map(|&b| b != 0).collect::<Vec<bool>>(),
+            )),
+            Column::Int16(v) => Arc::new(Int16Array::from(v)),
+            Column::UInt16(v) => Arc::new(UInt16Array::from(v)),
+            Column::Int32(v) => Arc::new(Int32Array::from(v)),
+            Column::UInt32(v) => Arc::new(UInt32Array::from(v)),
+            Column::Int64(v) => Arc::new(Int64Array::from(v)),
+            Column::UInt64(v) => Arc::new(UInt64Array::from(v)),
+            Column::Float(v) => Arc::new(Float32Array::from(v)),
+            Column::Double(v) => Arc::new(Float64Array::from(v)),
         };
         names.push(f.name.clone());
         arrays.push(a);
