@@ -12,6 +12,7 @@ use crate::SimError;
 
 /// Which energy per km sizes the pack.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum SizingBasis {
     /// The study's method: quasi-static traction energy at the wheels (Table 10), no losses,

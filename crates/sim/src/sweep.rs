@@ -16,6 +16,11 @@ use crate::SimError;
 
 /// A vehicle parameter to sweep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[cfg_attr(
+    feature = "clap",
+    derive(clap::ValueEnum),
+    value(rename_all = "snake_case")
+)]
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum Param {

@@ -506,6 +506,7 @@ pub struct Brakes {
 
 /// Which speed controller the driver is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum ControllerKind {
     /// Proportional only, as in the study.

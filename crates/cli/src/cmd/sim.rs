@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use clap::{Args, Subcommand, ValueEnum};
+use clap::{Args, Subcommand};
 use drivecycle_cycle::Cycle;
 use drivecycle_sim::{
     gear_report, simulate, size_battery, sweep_counted, text, ControllerKind, Param, SimOptions,
@@ -73,14 +73,6 @@ pub struct AnalyzeArgs {
     json: bool,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
-enum Controller {
-    /// Proportional (the study's driver).
-    P,
-    /// Proportional + integral with anti-windup.
-    Pi,
-}
-
 #[derive(Args)]
 pub struct SimArgs {
     /// Cycle: a bundled name or a CSV file.
@@ -96,7 +88,7 @@ pub struct SimArgs {
     regen_share: Option<f64>,
     /// Driver controller (overrides driver.controller; `pi` uses driver.ki_per_m, or 0.5 if 0).
     #[arg(long, value_enum)]
-    controller: Option<Controller>,
+    controller: Option<ControllerKind>,
     /// Write every step as CSV, or as MCAP (Foxglove) when FILE ends in `.mcap`, or as Parquet
     /// when it ends in `.parquet`.
     #[arg(long, value_name = "FILE")]
@@ -109,40 +101,11 @@ pub struct SimArgs {
     json: bool,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
-enum SweepParam {
-    #[value(name = "mass_kg")]
-    MassKg,
-    #[value(name = "rolling_coeff")]
-    RollingCoeff,
-    #[value(name = "drag_coeff")]
-    DragCoeff,
-    #[value(name = "regen_share")]
-    RegenShare,
-    #[value(name = "gear")]
-    Gear,
-    #[value(name = "aux_w")]
-    AuxW,
-}
-
-impl From<SweepParam> for Param {
-    fn from(p: SweepParam) -> Param {
-        match p {
-            SweepParam::MassKg => Param::MassKg,
-            SweepParam::RollingCoeff => Param::RollingCoeff,
-            SweepParam::DragCoeff => Param::DragCoeff,
-            SweepParam::RegenShare => Param::RegenShare,
-            SweepParam::Gear => Param::Gear,
-            SweepParam::AuxW => Param::AuxW,
-        }
-    }
-}
-
 #[derive(Args)]
 pub struct SweepArgs {
     /// The parameter to vary (mass_kg is the total mass; the curb mass takes the change).
     #[arg(long, value_enum)]
-    param: SweepParam,
+    param: Param,
     /// First value.
     #[arg(long, allow_negative_numbers = true)]
     from: f64,
@@ -165,14 +128,6 @@ pub struct SweepArgs {
     json: bool,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
-enum Basis {
-    /// The study's method: quasi-static traction energy, no losses, whole pack usable.
-    QuasiStatic,
-    /// Forward model's battery energy (losses and aux included), SoC window usable.
-    Forward,
-}
-
 #[derive(Args)]
 pub struct SizeArgs {
     /// Range wanted, km.
@@ -192,7 +147,7 @@ pub struct SizeArgs {
     peak_power_kw: Option<f64>,
     /// Which energy per km sizes the pack.
     #[arg(long, value_enum, default_value = "quasi-static")]
-    basis: Basis,
+    basis: SizingBasis,
     #[command(flatten)]
     vehicle: VehicleOpt,
     /// Print JSON instead of text.
@@ -263,10 +218,7 @@ fn run_sim(a: SimArgs) -> anyhow::Result<()> {
     )?;
     let mut v = a.vehicle.load()?;
     if let Some(c) = a.controller {
-        v.driver.set_controller(match c {
-            Controller::P => ControllerKind::P,
-            Controller::Pi => ControllerKind::Pi,
-        });
+        v.driver.set_controller(c);
     }
     let cycle = load_cycle(&a.cycle)?;
     let opts = SimOptions {
@@ -311,7 +263,7 @@ fn run_sweep(a: SweepArgs) -> anyhow::Result<()> {
         a.out.as_deref(),
     )?;
     let v = a.vehicle.load()?;
-    let param = Param::from(a.param);
+    let param = a.param;
     let cycles = load_cycles(&a.cycles)?;
     let values = param.values(a.from, a.to, a.steps)?;
     let rows = crate::term::counted((values.len() * cycles.len()) as u64, "sweep", |done| {
@@ -344,10 +296,7 @@ fn run_size(a: SizeArgs) -> anyhow::Result<()> {
         a.range_km,
         a.voltage_v,
         a.peak_power_kw,
-        match a.basis {
-            Basis::QuasiStatic => SizingBasis::QuasiStatic,
-            Basis::Forward => SizingBasis::Forward,
-        },
+        a.basis,
         a.wh_per_km,
     )?;
     let r = size_battery(&v, &cycles, &req)?;
