@@ -33,6 +33,7 @@ use crate::{Cycle, CycleError};
 
 /// How candidates are made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum Method {
@@ -40,16 +41,20 @@ pub enum Method {
     /// `microtrips` is accepted as its old name.
     #[default]
     #[serde(alias = "microtrips")]
+    #[cfg_attr(feature = "clap", value(alias = "microtrips"))]
     Random,
-    /// Local search: the best random candidates improved by swapping, adding and removing
-    /// micro-trips, first improvement first ([`crate::local`]).
+    /// The best random candidates improved by hill climbing (swap, add, remove micro-trips),
+    /// first improvement first.
+    // See [`crate::local`].
     Local,
-    /// Simulated annealing over the same moves as [`Method::Local`] ([`crate::local`]).
+    /// Simulated annealing over the same moves as `local`.
+    // See [`crate::local`].
     Anneal,
-    /// Random draws from k-means clusters of the micro-trips' statistics in proportion to the
-    /// clusters' time ([`crate::cluster`]).
+    /// Random draws from k-means clusters of the micro-trips' statistics, in proportion to the
+    /// clusters' time.
+    // See [`crate::cluster`].
     Cluster,
-    /// A Markov chain over speed × acceleration states learnt from the population.
+    /// Random walks on a speed × acceleration Markov chain learnt from the population.
     Markov,
 }
 
@@ -66,62 +71,93 @@ impl Method {
     }
 }
 
-/// Everything [`build`] needs besides the population.
+/// Everything [`build`] needs besides the population. With the `clap` feature, the settings
+/// of the search are `drivecycle build`'s flags; the statistics, speed groups, weights and the
+/// cycles offered are set by the caller.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct BuildOptions {
     /// Thresholds and SAFD bins for every statistic.
+    #[cfg_attr(feature = "clap", arg(skip))]
     pub stats: StatsOptions,
     /// Speed groups of the micro-trips.
+    #[cfg_attr(feature = "clap", arg(skip))]
     pub grouping: Grouping,
     /// Target parameter weights.
+    #[cfg_attr(feature = "clap", arg(skip))]
     pub weights: Weights,
-    /// Target duration, s; `None` takes [`default_target_s`] of the population.
+    /// Target duration, s (default: the population's mean trace duration, kept within
+    /// 1200–1800 s and within the usable micro-trips' total).
+    // `None` takes [`default_target_s`] of the population.
+    #[cfg_attr(feature = "clap", arg(long = "duration", value_name = "S"))]
     pub duration_s: Option<f64>,
+    /// When the chosen cycle is flagged as not representing the population.
+    #[cfg_attr(feature = "clap", command(flatten))]
+    pub gates: Gates,
     /// Accepted relative distance from the target duration (0.05 = ±5 %).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "FRACTION",
+        default_value_t = BuildOptions::default().tolerance))]
     pub tolerance: f64,
     /// Number of candidates to generate.
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = BuildOptions::default().candidates))]
     pub candidates: usize,
-    /// Seed of the candidate streams.
+    /// Seed of the candidate streams (same seed, same cycle).
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = BuildOptions::default().seed))]
     pub seed: u64,
-    /// Number of ranked candidates to report.
+    /// Number of ranked candidates to show.
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = BuildOptions::default().top))]
     pub top: usize,
     /// How candidates are made.
+    #[cfg_attr(feature = "clap", arg(long, value_enum, default_value_t = Method::Random))]
     pub method: Method,
-    /// Markov-chain settings (for [`Method::Markov`]).
-    pub markov: MarkovOptions,
-    /// Moves evaluated by [`Method::Local`] and [`Method::Anneal`] after the random draws,
-    /// all starts together.
+    /// local, anneal: moves scored after the random draws, all starts together.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "N",
+        default_value_t = BuildOptions::default().evaluations))]
     pub evaluations: usize,
-    /// Number of the best random candidates that [`Method::Local`] and [`Method::Anneal`]
-    /// start from.
+    /// local, anneal: number of the best random candidates to start from.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "K",
+        default_value_t = BuildOptions::default().starts))]
     pub starts: usize,
-    /// Number of k-means clusters for [`Method::Cluster`]; `None`: the number of speed groups.
+    /// cluster: number of k-means clusters (default: the number of speed groups).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "K"))]
     pub clusters: Option<usize>,
-    /// Make a micro-trip that starts or ends moving at a trace end usable by ramping that end
-    /// to rest ([`crate::snippet`]); off by default.
+    /// Draw the micro-trips at trace ends that start or end moving as snippets, ramped to rest
+    /// (by default they are left out).
+    // See [`crate::snippet`].
+    #[cfg_attr(feature = "clap", arg(long))]
     pub snippets: bool,
+    /// Markov-chain settings (for [`Method::Markov`]).
+    #[cfg_attr(feature = "clap", command(flatten))]
+    pub markov: MarkovOptions,
     /// Whole cycles assessed and ranked alongside the generated candidates.
+    #[cfg_attr(feature = "clap", arg(skip))]
     pub offered: Vec<Cycle>,
-    /// When the chosen cycle is flagged as not representing the population.
-    pub gates: Gates,
     /// A term this crate cannot compute (the vehicle's energy per km), evaluated on the joined
     /// candidates; `None`: none.
+    #[cfg_attr(feature = "clap", arg(skip))]
     pub external: Option<ExternalTerm>,
-    /// Joined candidates re-ranked on their exact figures when a term the search cannot add up
-    /// is weighted (the external term, the VSP distribution); otherwise `top` are.
+    /// Joined candidates re-ranked on exact figures when the vehicle's energy or the VSP
+    /// distribution is weighted (else --top).
+    // The vehicle's energy is the external term, a term the search cannot add up.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "N",
+        default_value_t = BuildOptions::default().rerank))]
     pub rerank: usize,
 }
 
 /// Limits past which [`build`] warns that the chosen cycle does not represent the population
 /// (see `docs/cycle.md` for the defaults' sources).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct Gates {
-    /// A speed group holding at least this share of the population's time must appear in the
-    /// chosen cycle, %.
+    /// Warn when a speed group holding at least this share of the population's time is
+    /// missing from the chosen cycle, %.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "PCT",
+        default_value_t = Gates::default().min_group_share_pct))]
     pub min_group_share_pct: f64,
-    /// The mean weighted |deviation| of the scored statistics (score / Σ weights) above which
-    /// the cycle is flagged, and the |deviation| of one scored statistic named in that warning,
-    /// %.
+    /// Warn when the weighted deviation per scored statistic (score / Σ weights) is above this,
+    /// %; a scored statistic whose |deviation| is above it is named in that warning.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "PCT",
+        default_value_t = Gates::default().max_deviation_pct))]
     pub max_deviation_pct: f64,
 }
 

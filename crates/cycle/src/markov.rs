@@ -30,20 +30,33 @@ use crate::{Cycle, CycleError, KMH_PER_MPS};
 
 /// Markov-chain settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 #[serde(deny_unknown_fields)]
 pub struct MarkovOptions {
-    /// Uniform step every trace is resampled to, s.
+    /// Markov: uniform step the traces are resampled to, s.
+    #[cfg_attr(feature = "clap", arg(long = "markov-step-s", value_name = "S",
+        default_value_t = MarkovOptions::default().step_s))]
     pub step_s: f64,
-    /// Width of a moving speed bin, km/h.
+    /// Markov: width of a moving speed bin, km/h.
+    #[cfg_attr(feature = "clap", arg(long = "markov-speed-bin-kmh", value_name = "KMH",
+        default_value_t = MarkovOptions::default().speed_bin_kmh))]
     pub speed_bin_kmh: f64,
-    /// Width of an acceleration bin (centred on multiples of it), m/s².
+    /// Markov: acceleration bin width (the bins are centred on multiples of it), m/s².
+    #[cfg_attr(feature = "clap", arg(long = "markov-accel-bin-mps2", value_name = "MPS2",
+        default_value_t = MarkovOptions::default().accel_bin_mps2))]
     pub accel_bin_mps2: f64,
-    /// Order of the chain: a state is the last `order` (speed, acceleration) bins, 1–3.
+    /// Markov: order of the chain (a state is the last N speed × acceleration bins), 1–3.
     #[serde(default = "one")]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "N",
+        default_value_t = MarkovOptions::default().order))]
     pub order: usize,
-    /// SAFD matching: a walk whose SAFD difference from the population's is above this, %, is
-    /// rejected before the weighted criterion picks among the rest; `None` keeps every walk.
+    /// Markov: reject walks whose SAFD difference from the population is above this, % (the
+    /// weighted criterion picks among the rest; unset, every walk is kept).
     #[serde(default)]
+    #[cfg_attr(
+        feature = "clap",
+        arg(long = "markov-max-safd-pct", value_name = "PCT")
+    )]
     pub max_safd_pct: Option<f64>,
 }
 

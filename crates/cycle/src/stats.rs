@@ -17,18 +17,30 @@ use crate::{Cycle, CycleError, KMH_PER_MPS};
 ///
 /// The defaults and where they come from are in `docs/cycle.md`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 #[serde(deny_unknown_fields)]
 pub struct Thresholds {
-    /// A sample slower than this is idle, km/h. GPS speeds of a standing car rarely read exactly
-    /// 0 (the Kathmandu trace idles at 0.02–0.9 km/h), hence a small positive limit.
+    /// A sample slower than this is idle, km/h (also the stop speed).
+    // GPS speeds of a standing car rarely read exactly 0 (the Kathmandu trace idles at
+    // 0.02–0.9 km/h), hence a small positive limit.
+    #[cfg_attr(feature = "clap", arg(long = "idle-kmh", value_name = "KMH",
+        default_value_t = Thresholds::default().idle_speed_kmh))]
     pub idle_speed_kmh: f64,
-    /// Moving slower than this with |a| within the acceleration limit is creeping, km/h. A
-    /// micro-trip must go faster than this somewhere; a crawl between two stops belongs to the stop.
+    /// Moving slower than this at steady speed is creeping, km/h; a micro-trip must exceed it.
+    // Steady: |a| within the acceleration threshold. A micro-trip must go faster than this
+    // somewhere; a crawl between two stops belongs to the stop.
+    #[cfg_attr(feature = "clap", arg(long = "creep-kmh", value_name = "KMH",
+        default_value_t = Thresholds::default().creep_speed_kmh))]
     pub creep_speed_kmh: f64,
-    /// An interval with a > this is accelerating, with a < −this decelerating, m/s².
+    /// |acceleration| above this is accelerating or decelerating, m/s².
+    // An interval with a > this is accelerating, with a < −this decelerating.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "MPS2",
+        default_value_t = Thresholds::default().accel_threshold_mps2))]
     pub accel_threshold_mps2: f64,
-    /// An idle period (the speed line below the idle speed) must last at least this long to
-    /// count as a stop, s.
+    /// An idle period must last this long to be a stop, s.
+    // An idle period is the speed line below the idle speed.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "S",
+        default_value_t = Thresholds::default().min_stop_s))]
     pub min_stop_s: f64,
 }
 
@@ -86,15 +98,24 @@ impl Thresholds {
 /// `k = −K…K`, `K = round(accel_max/step)`, so steady driving and idling fall into the middle
 /// bin rather than on an edge; the outer bins hold everything beyond.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 #[serde(deny_unknown_fields)]
 pub struct SafdBins {
-    /// Width of a speed bin, km/h.
+    /// SAFD speed bin width, km/h.
+    #[cfg_attr(feature = "clap", arg(long = "safd-speed-step-kmh", value_name = "KMH",
+        default_value_t = SafdBins::default().speed_step_kmh))]
     pub speed_step_kmh: f64,
-    /// Upper edge of the speed range, km/h.
+    /// SAFD top speed (the last bin holds everything faster), km/h.
+    #[cfg_attr(feature = "clap", arg(long = "safd-speed-max-kmh", value_name = "KMH",
+        default_value_t = SafdBins::default().speed_max_kmh))]
     pub speed_max_kmh: f64,
-    /// Width of an acceleration bin, m/s².
+    /// SAFD acceleration bin width, m/s².
+    #[cfg_attr(feature = "clap", arg(long = "safd-accel-step-mps2", value_name = "MPS2",
+        default_value_t = SafdBins::default().accel_step_mps2))]
     pub accel_step_mps2: f64,
-    /// Centre of the outermost acceleration bins, ±m/s².
+    /// SAFD outermost acceleration bin centre, ±m/s².
+    #[cfg_attr(feature = "clap", arg(long = "safd-accel-max-mps2", value_name = "MPS2",
+        default_value_t = SafdBins::default().accel_max_mps2))]
     pub accel_max_mps2: f64,
 }
 
@@ -345,11 +366,14 @@ impl VspDistribution {
 
 /// What the statistics are computed with.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 #[serde(deny_unknown_fields)]
 pub struct StatsOptions {
     /// Mode and stop limits.
+    #[cfg_attr(feature = "clap", command(flatten))]
     pub thresholds: Thresholds,
     /// SAFD bins.
+    #[cfg_attr(feature = "clap", command(flatten))]
     pub safd: SafdBins,
 }
 

@@ -4,6 +4,7 @@ use std::path::Path;
 
 /// The input formats drivecycle reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum Format {
     /// PX4 ULog (`.ulg`).

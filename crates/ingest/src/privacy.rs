@@ -44,6 +44,7 @@ pub enum Positions {
 
 /// What becomes of a segment's start and end inside its zones.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum Ends {
     /// Removed, samples and all: the published drive begins at the first exit from the start

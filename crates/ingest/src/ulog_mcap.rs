@@ -39,11 +39,13 @@ use crate::IngestError;
 
 /// How topic samples are encoded.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[non_exhaustive]
 pub enum McapEncoding {
     /// ROS 1 message definitions with the raw ULog payload as the message (exact, smallest,
     /// fastest; Foxglove and the ROS 1 tools decode it).
     #[default]
+    #[cfg_attr(feature = "clap", value(name = "ros1msg"))]
     Ros1Msg,
     /// JSON Schema and one JSON object per sample (NaN and ±inf become `null`).
     Json,
@@ -51,6 +53,7 @@ pub enum McapEncoding {
 
 /// How MCAP chunks are compressed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[non_exhaustive]
 pub enum McapCompression {
     /// zstd (smaller files; what the MCAP CLI writes by default).

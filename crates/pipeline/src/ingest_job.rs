@@ -23,12 +23,15 @@ pub const REPORTS_FILE: &str = "reports.parquet";
 
 /// The form of the trace files.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum TraceFormat {
-    /// The trace schema's CSV.
+    /// `time_s,speed_kmh,segment,lat_deg,lon_deg,altitude_m,grade_pct,fix_type,filled` (the
+    /// trace schema; reads as one drive cycle per segment).
     Csv,
-    /// Parquet with the CSV's columns and units; into a folder, one partitioned table.
+    /// Parquet with the CSV's columns and units. Into a folder: one table partitioned by
+    /// source, `OUT/traces/source=NAME/part-0.parquet`, and `OUT/reports.parquet`.
     Parquet,
-    /// MCAP with a location channel and speed channels.
+    /// MCAP with a foxglove.LocationFix channel and speed channels (opens in Foxglove).
     Mcap,
 }
 

@@ -55,33 +55,59 @@ pub const DEMO_FLEET: &str = "data/demo-fleet";
 pub const DEMO_COMPARE_CYCLE: &str = "kathmandu";
 
 /// The settings of a run. New settings get a default here, so callers that do not know them
-/// keep working.
+/// keep working. With the `clap` feature they are `drivecycle run`'s flags (all but the
+/// privacy settings, which the caller sets).
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct RunOptions {
     /// Candidate cycles to assess.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "N",
+        default_value_t = RunOptions::default().candidates))]
     pub candidates: usize,
     /// Seed of the candidate search (same seed, same cycle).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "N",
+        default_value_t = RunOptions::default().seed))]
     pub seed: u64,
-    /// Target cycle duration, s; `None`: the population's mean trace duration, kept within
+    /// Target cycle duration, s; default: the population's mean trace duration, kept within
     /// 1200–1800 s and within the usable micro-trips' total.
+    #[cfg_attr(feature = "clap", arg(long = "duration", value_name = "SECONDS"))]
     pub duration_s: Option<f64>,
-    /// Keep traces that look like walking or cycling in the population.
+    /// Keep traces that look like walking or cycling in the population (set aside by default).
+    #[cfg_attr(feature = "clap", arg(long))]
     pub keep_non_driving: bool,
     /// Resampling step of the traces, s.
+    #[cfg_attr(feature = "clap", arg(long = "step", value_name = "SECONDS",
+        default_value_t = RunOptions::default().step_s))]
     pub step_s: f64,
     /// Scrub every trace's ends and positions before anything else sees it
     /// (`drivecycle_ingest::apply_privacy`); `None` keeps the traces as cleaned.
+    #[cfg_attr(feature = "clap", arg(skip))]
     pub privacy: Option<PrivacyOptions>,
-    /// More cycles to set beside the built one, HWFET and WLTC class 2 (a bundled cycle's name
-    /// or a time–speed CSV): in the per-gear analysis, the sweeps and the per-cycle figures.
+    /// Another cycle to set beside the built one, HWFET and WLTC class 2 (a bundled cycle's
+    /// name or a time–speed CSV), in the per-gear analysis, the sweeps and the per-cycle
+    /// figures; repeatable.
+    #[cfg_attr(
+        feature = "clap",
+        arg(long = "compare-cycle", value_name = "NAME_OR_CSV")
+    )]
     pub compare_cycles: Vec<String>,
-    /// Weight of the vehicle's Wh/km deviation in the candidates' score; 0 reports it only.
+    /// Weight of the vehicle's Wh/km deviation in the candidates' score (0: reported only).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "W",
+        default_value_t = RunOptions::default().energy_weight))]
     pub energy_weight: f64,
-    /// Share of the traces held out for validation, %; `None`: no hold-out.
+    /// Also build on the rest after holding out this share of the traces and assess that
+    /// cycle on the held-out ones, %.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "PCT"))]
     pub holdout_pct: Option<f64>,
-    /// Seeds to search with for the score's spread (below 2: none).
+    /// Search with this many seeds and report the score's spread (the cycle stays --seed's;
+    /// below 2: no spread).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "N",
+        default_value_t = RunOptions::default().seeds))]
     pub seeds: usize,
-    /// How candidates are made (`build --method`'s choice; the study's random draw by default).
+    /// How candidate cycles are made, as for `build --method` (with its defaults for the
+    /// method's own settings).
+    #[cfg_attr(feature = "clap", arg(long, value_enum,
+        default_value_t = RunOptions::default().method))]
     pub method: Method,
 }
 

@@ -139,6 +139,7 @@ impl Method {
 
 /// The method of the columns that do not name their own.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum MethodChoice {
     /// Linear for float and double fields, hold-last for integers, bools, chars and enums (a
     /// state is not interpolated).

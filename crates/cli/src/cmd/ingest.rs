@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use clap::{Args, Subcommand, ValueEnum};
+use clap::{Args, Subcommand};
 use drivecycle_ingest::{
     CleanOptions, ColumnMap, Format, ReadOptions, SpeedUnit, TracePoint, TraceSink,
 };
@@ -21,27 +21,6 @@ pub enum Commands {
     Ingest(IngestArgs),
 }
 
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum OutFormat {
-    /// `time_s,speed_kmh,segment,lat_deg,lon_deg,altitude_m,grade_pct,fix_type,filled` (the
-    /// trace schema; reads as one drive cycle per segment).
-    Csv,
-    /// Parquet with the CSV's columns and units. Into a folder: one table partitioned by
-    /// source, `OUT/traces/source=NAME/part-0.parquet`, and `OUT/reports.parquet`.
-    Parquet,
-    /// MCAP with a foxglove.LocationFix channel and speed channels (opens in Foxglove).
-    Mcap,
-}
-
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum InFormat {
-    Ulog,
-    Mcap,
-    Gpx,
-    Nmea,
-    Csv,
-}
-
 #[derive(Args)]
 pub struct IngestArgs {
     /// Input files or folders (a folder: its .ulg .mcap .gpx .nmea .csv .txt .log files).
@@ -55,10 +34,10 @@ pub struct IngestArgs {
     report: Option<PathBuf>,
     /// Output format (default: parquet when OUT ends in `.parquet`, else csv).
     #[arg(long, value_enum)]
-    format: Option<OutFormat>,
+    format: Option<TraceFormat>,
     /// Read every input as this format instead of detecting it.
     #[arg(long, value_enum)]
-    input_format: Option<InFormat>,
+    input_format: Option<Format>,
     /// Resampling step, seconds.
     #[arg(
         long,
@@ -161,13 +140,7 @@ impl Commands {
 impl IngestArgs {
     fn options(&self) -> anyhow::Result<(ReadOptions, CleanOptions)> {
         let mut read = ReadOptions {
-            format: self.input_format.map(|f| match f {
-                InFormat::Ulog => Format::Ulog,
-                InFormat::Mcap => Format::Mcap,
-                InFormat::Gpx => Format::Gpx,
-                InFormat::Nmea => Format::Nmea,
-                InFormat::Csv => Format::Csv,
-            }),
+            format: self.input_format,
             topic: self.topic.clone(),
             multi_id: self.multi_id,
             ..ReadOptions::default()
@@ -203,9 +176,7 @@ impl IngestArgs {
 
     fn format(&self) -> TraceFormat {
         match self.format {
-            Some(OutFormat::Csv) => TraceFormat::Csv,
-            Some(OutFormat::Parquet) => TraceFormat::Parquet,
-            Some(OutFormat::Mcap) => TraceFormat::Mcap,
+            Some(f) => f,
             None if drivecycle_trace::is_parquet_path(&self.output) => TraceFormat::Parquet,
             None => TraceFormat::Csv,
         }

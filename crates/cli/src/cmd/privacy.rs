@@ -14,15 +14,6 @@ enum PrivacyPositions {
     Coarsen,
 }
 
-/// What `--privacy` does with the ends inside the zones.
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum PrivacyEnds {
-    /// Remove them.
-    Trim,
-    /// Keep their time and speed, remove their positions.
-    Mask,
-}
-
 #[derive(Args)]
 pub struct PrivacyArgs {
     /// Privacy: trim every segment to its first exit from a zone of --privacy-radius-m around
@@ -38,7 +29,7 @@ pub struct PrivacyArgs {
     /// time and speed without position, so the trace's statistics do not change (trimming
     /// removes the slow driving and idling near home: +21 % mean speed on the DG-100 log).
     #[arg(long, value_enum, default_value = "trim", requires = "privacy")]
-    privacy_ends: PrivacyEnds,
+    privacy_ends: Ends,
     /// Privacy: keep, drop or coarsen the positions outside the zones.
     #[arg(long, value_enum, default_value = "keep", requires = "privacy")]
     privacy_positions: PrivacyPositions,
@@ -55,10 +46,7 @@ impl PrivacyArgs {
         }
         let o = PrivacyOptions {
             radius_m: self.privacy_radius_m,
-            ends: match self.privacy_ends {
-                PrivacyEnds::Trim => Ends::Trim,
-                PrivacyEnds::Mask => Ends::Mask,
-            },
+            ends: self.privacy_ends,
             positions: match self.privacy_positions {
                 PrivacyPositions::Keep => Positions::Keep,
                 PrivacyPositions::Drop => Positions::Drop,

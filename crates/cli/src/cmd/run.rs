@@ -14,7 +14,6 @@ use drivecycle_pipeline::results::RunInfo;
 use drivecycle_pipeline::{checks, files, text, Job, Progress, RunOptions};
 use indicatif::ProgressBar;
 
-use crate::cmd::cycle::MethodArg;
 use crate::output::{write_bytes, write_json};
 
 #[derive(Subcommand)]
@@ -39,22 +38,8 @@ pub struct RunArgs {
     /// Vehicle file (TOML); default: the built-in Nissan Frontier EV of the study.
     #[arg(long, value_name = "FILE")]
     vehicle: Option<PathBuf>,
-    /// Candidate cycles to assess.
-    #[arg(long, default_value_t = 20_000, value_name = "N")]
-    candidates: usize,
-    /// Seed of the candidate search (same seed, same cycle).
-    #[arg(long, default_value_t = 1, value_name = "N")]
-    seed: u64,
-    /// Target cycle duration, s; default: the population's mean trace duration, kept within
-    /// 1200–1800 s and within the usable micro-trips' total.
-    #[arg(long, value_name = "SECONDS")]
-    duration: Option<f64>,
-    /// Keep traces that look like walking or cycling in the population (set aside by default).
-    #[arg(long)]
-    keep_non_driving: bool,
-    /// Resampling step of the traces, s.
-    #[arg(long, default_value_t = 1.0, value_name = "SECONDS")]
-    step: f64,
+    #[command(flatten)]
+    options: RunOptions,
     /// Write only SVG charts, no PNG copies.
     #[arg(long)]
     no_png: bool,
@@ -63,55 +48,26 @@ pub struct RunArgs {
     /// Print the summary as JSON instead of text.
     #[arg(long)]
     json: bool,
-    /// Another cycle to set beside the built one, HWFET and WLTC class 2 (a bundled cycle's
-    /// name or a time–speed CSV); repeatable.
-    #[arg(long = "compare-cycle", value_name = "NAME_OR_CSV")]
-    compare_cycles: Vec<String>,
-    /// Weight of the vehicle's Wh/km deviation in the candidates' score (0: reported only).
-    #[arg(long, default_value_t = 0.0, value_name = "W")]
-    energy_weight: f64,
-    /// Also build on the rest after holding out this share of the traces and assess that
-    /// cycle on the held-out ones, %.
-    #[arg(long, value_name = "PCT")]
-    holdout_pct: Option<f64>,
-    /// Search with this many seeds and report the score's spread (the cycle stays --seed's).
-    #[arg(long, default_value_t = 1, value_name = "N")]
-    seeds: usize,
-    /// How candidate cycles are made, as for `build --method` (with its defaults for the
-    /// method's own settings).
-    #[arg(long, value_enum, default_value = "random")]
-    method: MethodArg,
 }
 
 impl RunArgs {
     /// The job's settings, checked here first so that an error names the flag.
     fn options(&self) -> anyhow::Result<RunOptions> {
-        if self.candidates == 0 {
+        if self.options.candidates == 0 {
             anyhow::bail!("--candidates must be at least 1");
         }
-        if !(self.step.is_finite() && self.step > 0.0) {
-            anyhow::bail!(
-                "--step must be a positive number of seconds, not {}",
-                self.step
-            );
+        let step = self.options.step_s;
+        if !(step.is_finite() && step > 0.0) {
+            anyhow::bail!("--step must be a positive number of seconds, not {step}");
         }
-        if let Some(d) = self.duration {
+        if let Some(d) = self.options.duration_s {
             if !(d.is_finite() && d > 0.0) {
                 anyhow::bail!("--duration must be a positive number of seconds, not {d}");
             }
         }
         Ok(RunOptions {
-            candidates: self.candidates,
-            seed: self.seed,
-            duration_s: self.duration,
-            keep_non_driving: self.keep_non_driving,
-            step_s: self.step,
             privacy: self.privacy.options()?,
-            compare_cycles: self.compare_cycles.clone(),
-            energy_weight: self.energy_weight,
-            holdout_pct: self.holdout_pct,
-            seeds: self.seeds,
-            method: self.method.method(),
+            ..self.options.clone()
         })
     }
 }

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
+use drivecycle_ingest::{McapCompression, McapEncoding, UlogMcapOptions};
 use drivecycle_ulog::text::{self, ParamChanges};
 use drivecycle_ulog::{pyfmt, ReadOptions, TopicFilter, Ulog};
 
@@ -58,21 +59,6 @@ What goes where:
                      ulog.info_multiple, ulog.parameters (initial), ulog.parameters.changed,
                      ulog.parameters.default.system / .current_setup";
 
-#[derive(Clone, Copy, ValueEnum)]
-enum McapEncodingArg {
-    /// ROS 1 definitions, raw ULog payloads (exact, smallest, fastest).
-    Ros1msg,
-    /// JSON Schema and JSON messages (NaN and infinities as null).
-    Json,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum McapCompressionArg {
-    Zstd,
-    Lz4,
-    None,
-}
-
 #[derive(Args)]
 pub struct McapArgs {
     /// The .ulg file.
@@ -82,10 +68,10 @@ pub struct McapArgs {
     output: PathBuf,
     /// How topic samples are encoded.
     #[arg(long, value_enum, default_value = "ros1msg")]
-    encoding: McapEncodingArg,
+    encoding: McapEncoding,
     /// Chunk compression.
     #[arg(long, value_enum, default_value = "zstd")]
-    compression: McapCompressionArg,
+    compression: McapCompression,
 }
 
 #[derive(Args)]
@@ -320,18 +306,10 @@ fn csv(a: &CsvArgs, json: bool) -> anyhow::Result<()> {
 }
 
 fn mcap(a: &McapArgs, json: bool) -> anyhow::Result<()> {
-    use drivecycle_ingest::{McapCompression, McapEncoding, UlogMcapOptions};
     crate::output::guard([a.file.as_path()], [a.output.as_path()])?;
     let opts = UlogMcapOptions {
-        encoding: match a.encoding {
-            McapEncodingArg::Ros1msg => McapEncoding::Ros1Msg,
-            McapEncodingArg::Json => McapEncoding::Json,
-        },
-        compression: match a.compression {
-            McapCompressionArg::Zstd => McapCompression::Zstd,
-            McapCompressionArg::Lz4 => McapCompression::Lz4,
-            McapCompressionArg::None => McapCompression::None,
-        },
+        encoding: a.encoding,
+        compression: a.compression,
     };
     let f =
         std::fs::File::open(&a.file).with_context(|| format!("reading {}", a.file.display()))?;

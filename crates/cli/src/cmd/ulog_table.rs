@@ -34,7 +34,7 @@ pub struct TableArgs {
     /// Method of every column without its own `=METHOD`. `auto`: linear for float and double
     /// fields, hold-last for integers, bools, chars and enums (a state is not interpolated).
     #[arg(long, value_enum, default_value = "auto")]
-    method: MethodArg,
+    method: MethodChoice,
     /// Max age, s: a cell is empty when no sample of its topic lies this close (hold-last:
     /// since the last sample; linear: the samples around it are farther apart than this).
     /// Default: twice the topic's median sample interval, so one lost sample is bridged and a
@@ -51,16 +51,6 @@ pub struct TableArgs {
     /// Output format (default: parquet when OUT ends in `.parquet`, else csv).
     #[arg(long, value_enum)]
     format: Option<TableFormat>,
-}
-
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum MethodArg {
-    /// Linear for floats, hold-last for the rest.
-    Auto,
-    /// Straight line between the samples around each grid time.
-    Linear,
-    /// The last sample at or before each grid time.
-    Hold,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -126,12 +116,7 @@ pub fn run(a: &TableArgs, json: bool) -> anyhow::Result<()> {
         }
         .into());
     }
-    let method = match a.method {
-        MethodArg::Auto => MethodChoice::Auto,
-        MethodArg::Linear => MethodChoice::Linear,
-        MethodArg::Hold => MethodChoice::Hold,
-    };
-    let (mut cols, infos) = table::columns(&u, &origin, &specs, method, a.max_age)?;
+    let (mut cols, infos) = table::columns(&u, &origin, &specs, a.method, a.max_age)?;
     for w in reordered_warnings(&origin, &infos) {
         crate::term::note(&w);
     }
