@@ -22,65 +22,117 @@ const T_EPS: f64 = 1e-9;
 const RUN_TO_ACCEPT: usize = 3;
 
 /// The cleaning limits. Every field has a documented default ([`CleanOptions::default`]).
+/// With the `clap` feature they are `drivecycle ingest`'s flags, but for the resampling step,
+/// which the caller sets.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct CleanOptions {
-    /// Drop fixes whose fix type (PX4 meaning: 2 = 2D, 3 = 3D, …) is known and below this.
-    /// Default 3: a 2D fix has no altitude solution and its position is often poor.
+    /// Drop fixes whose fix type is below this (3 = 3D; 2D and no-fix dropped).
+    ///
+    /// PX4 meaning: 2 = 2D, 3 = 3D, …; a fix of unknown type is kept. Default 3: a 2D fix has
+    /// no altitude solution and its position is often poor.
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = CleanOptions::default().min_fix_type))]
     pub min_fix_type: u8,
-    /// Drop fixes whose horizontal accuracy estimate is above this, m. Default 10 m: PX4 logs
-    /// 0.3–3 m on a clear sky; beyond 10 m a 1 s speed from positions is mostly noise.
+    /// Drop fixes whose horizontal accuracy (eph) is above this, m.
+    ///
+    /// Default 10 m: PX4 logs 0.3–3 m on a clear sky; beyond 10 m a 1 s speed from positions is
+    /// mostly noise.
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = CleanOptions::default().max_eph_m))]
     pub max_eph_m: f64,
-    /// Drop fixes whose HDOP is above this. Default 5 (the usual "moderate" boundary).
+    /// Drop fixes whose HDOP is above this.
+    ///
+    /// Default 5 (the usual "moderate" boundary).
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = CleanOptions::default().max_hdop))]
     pub max_hdop: f64,
     /// Drop a fix when reaching it from the last kept one needs more than this speed, m/s; also
     /// the largest receiver speed believed. Default 70 m/s (252 km/h), beyond any road vehicle.
+    #[cfg_attr(feature = "clap", arg(long = "max-speed-kmh", value_name = "MAX_SPEED_KMH",
+        default_value = "252", value_parser = kmh_as_mps, long_help = None,
+        help = "Drop fixes that need more than this speed to reach, km/h; also the largest \
+                receiver speed believed"))]
     pub max_speed_mps: f64,
-    /// The physical acceleration bound, m/s², braking or accelerating. A fix is dropped when its
-    /// receiver speed changes faster than this from the last kept fix, or when its position lies
-    /// farther from the last kept one than their two receiver speeds allow with this
-    /// acceleration (plus `position_noise_m`); a gap whose distance can't be covered with it
-    /// between the speeds at its ends is a segment break. Default 10 m/s² (1.02 g): tyre–road
-    /// adhesion on dry asphalt peaks at μ ≈ 0.8–0.9 (Wong, *Theory of Ground Vehicles*, 4th ed.,
-    /// table 1.3), so no road vehicle on road tyres brakes or accelerates harder.
+    /// The physical acceleration bound, m/s²: fixes whose receiver speed changes faster, or that
+    /// lie farther than their receiver speeds allow at it, are dropped; gaps it can't bridge
+    /// split the trace.
+    ///
+    /// Braking or accelerating. A fix is dropped when its receiver speed changes faster than
+    /// this from the last kept fix, or when its position lies farther from the last kept one
+    /// than their two receiver speeds allow with this acceleration (plus `position_noise_m`); a
+    /// gap whose distance can't be covered with it between the speeds at its ends is a segment
+    /// break. Default 10 m/s² (1.02 g): tyre–road adhesion on dry asphalt peaks at μ ≈ 0.8–0.9
+    /// (Wong, *Theory of Ground Vehicles*, 4th ed., table 1.3), so no road vehicle on road tyres
+    /// brakes or accelerates harder.
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = CleanOptions::default().max_accel_mps2))]
     pub max_accel_mps2: f64,
-    /// Position error allowed per fix when a jump is checked against the receiver's speed, m;
-    /// a fix's own `eph_m` is used instead where the receiver gives one. Default 5 m (a
-    /// consumer receiver's 1σ on open sky is 2–5 m).
+    /// Position error allowed per fix when a jump is checked against the receiver's speed, m
+    /// (a fix's own accuracy estimate is used where there is one).
+    ///
+    /// The estimate is the fix's `eph_m`. Default 5 m (a consumer receiver's 1σ on open sky is
+    /// 2–5 m).
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = CleanOptions::default().position_noise_m))]
     pub position_noise_m: f64,
-    /// A gap in which the vehicle moved is interpolated up to this long, s, and splits the
-    /// trace beyond. Default 180 s, so 30–120 s bus pings still make one trace.
+    /// Interpolate gaps in which the vehicle moved up to this long, s (longer ones split).
+    ///
+    /// Default 180 s, so 30–120 s bus pings still make one trace.
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = CleanOptions::default().max_interp_gap_s))]
     pub max_interp_gap_s: f64,
-    /// Any gap longer than this splits the trace into segments, s. Default 300 s.
+    /// Split the trace at any gap longer than this, s.
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = CleanOptions::default().split_gap_s))]
     pub split_gap_s: f64,
-    /// Intervals between fixes up to this long are not gaps: speed is interpolated straight
-    /// between the two fixes' speeds. Longer ones are checked for stops and distance-matched.
-    /// Default 2.5 s: a 1 Hz logger's jittered 1–2 s intervals are its normal rhythm.
+    /// Intervals between fixes up to this long are interpolated straight; longer ones are gaps,
+    /// checked for stops and matched to their distance, s.
+    ///
+    /// Straight: speed between the two fixes' speeds. Default 2.5 s: a 1 Hz logger's jittered
+    /// 1–2 s intervals are its normal rhythm.
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = CleanOptions::default().min_gap_s))]
     pub min_gap_s: f64,
-    /// A gap whose end lies within this distance of its start holds a stop (idle time), m.
+    /// A gap ending within this distance of its start is idle (zero speed), m.
+    ///
     /// Default 5 m: GPS scatter of a parked receiver.
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = CleanOptions::default().idle_radius_m))]
     pub idle_radius_m: f64,
-    /// A gap also holds a stop when the vehicle covered less than this fraction of what the
-    /// slower of the two speeds at its ends would cover in it (and ramps down to zero and back
-    /// fit in it). Default 0.8, from the DG-100 drive: its stops of 27, 14, 9 and 8 s (8.6–14 m
-    /// between fixes at 1.2–5 m/s) are caught; its 3–5 s gaps while moving are not.
+    /// A gap also holds a stop when it covers less than this fraction of the distance the
+    /// slower of its end speeds would cover.
+    ///
+    /// And ramps down to zero and back fit in it. Default 0.8, from the DG-100 drive: its stops
+    /// of 27, 14, 9 and 8 s (8.6–14 m between fixes at 1.2–5 m/s) are caught; its 3–5 s gaps
+    /// while moving are not.
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = CleanOptions::default().stop_distance_ratio))]
     pub stop_distance_ratio: f64,
     /// Fill moving gaps so they cover the distance between their fixes (ramps at a bounded
     /// acceleration to a plateau no faster than 1.1 × the fixes' speed; a gap that can't be
     /// covered so is a split) rather than with the straight line between the end speeds alone.
     /// Default true; false gives plain linear interpolation of speed.
+    #[cfg_attr(feature = "clap", arg(long = "linear-fill", action = clap::ArgAction::SetFalse,
+        long_help = None,
+        help = "Fill moving gaps by straight-line speed interpolation instead of matching the \
+                distance between their fixes"))]
     pub match_gap_distance: bool,
     /// Resample to this uniform step, s; `None` keeps the kept fixes as they are (no filling).
     /// Default 1 s.
+    #[cfg_attr(feature = "clap", arg(skip = CleanOptions::default().step_s))]
     pub step_s: Option<f64>,
-    /// Centred moving average over this window, s, applied to speed after resampling; 0 is off.
-    /// Default 0.
+    /// Centred moving average of speed over this window, seconds (0 = off), after resampling.
+    #[cfg_attr(feature = "clap", arg(long = "smooth", value_name = "SECONDS",
+        default_value_t = CleanOptions::default().smooth_s))]
     pub smooth_s: f64,
-    /// Segments with fewer fixes than this are dropped. Default 2 (one fix is not a trace).
+    /// Drop segments with fewer fixes than this.
+    ///
+    /// Default 2 (one fix is not a trace).
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = CleanOptions::default().min_segment_fixes))]
     pub min_segment_fixes: usize,
-    /// Scale the receiver's speed so the trace covers the chords between the fixes, over a
-    /// window of `SCALE_WINDOW` intervals on each side ([`Cleaner::distance_true_speed`]).
-    /// Default false: the trace carries the receiver's own series, sample for sample.
+    /// Scale the receiver's speed so the trace covers the chords between the fixes (a window
+    /// of 15 intervals each side): for receivers whose speed under- or over-reads (MTK loggers,
+    /// about 6 % low). Off by default: the trace carries the receiver's own series.
+    // The window is `SCALE_WINDOW`; see [`Cleaner::distance_true_speed`].
+    #[cfg_attr(feature = "clap", arg(long = "distance-true"))]
     pub distance_true_speed: bool,
+}
+
+/// `--max-speed-kmh`: km/h given, m/s kept.
+#[cfg(feature = "clap")]
+fn kmh_as_mps(s: &str) -> Result<f64, std::num::ParseFloatError> {
+    Ok(s.parse::<f64>()? / KMH_PER_MPS)
 }
 
 impl Default for CleanOptions {

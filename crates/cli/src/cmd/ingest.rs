@@ -49,60 +49,8 @@ pub struct IngestArgs {
     /// Keep the fixes that survive cleaning as they are: no resampling, no filling.
     #[arg(long)]
     no_resample: bool,
-    /// Centred moving average of speed over this window, seconds (0 = off).
-    #[arg(long, value_name = "SECONDS", default_value_t = 0.0)]
-    smooth: f64,
-    /// Drop fixes whose fix type is below this (3 = 3D; 2D and no-fix dropped).
-    #[arg(long, default_value_t = 3)]
-    min_fix_type: u8,
-    /// Drop fixes whose horizontal accuracy (eph) is above this, m.
-    #[arg(long, default_value_t = 10.0)]
-    max_eph_m: f64,
-    /// Drop fixes whose HDOP is above this.
-    #[arg(long, default_value_t = 5.0)]
-    max_hdop: f64,
-    /// Drop fixes that need more than this speed to reach, km/h; also the largest receiver
-    /// speed believed.
-    #[arg(long, default_value_t = 252.0)]
-    max_speed_kmh: f64,
-    /// The physical acceleration bound, m/s²: fixes whose receiver speed changes faster, or that
-    /// lie farther than their receiver speeds allow at it, are dropped; gaps it can't bridge
-    /// split the trace.
-    #[arg(long, default_value_t = 10.0)]
-    max_accel_mps2: f64,
-    /// Position error allowed per fix when a jump is checked against the receiver's speed, m
-    /// (a fix's own accuracy estimate is used where there is one).
-    #[arg(long, default_value_t = 5.0)]
-    position_noise_m: f64,
-    /// Interpolate gaps in which the vehicle moved up to this long, s (longer ones split).
-    #[arg(long, default_value_t = 180.0)]
-    max_interp_gap_s: f64,
-    /// Split the trace at any gap longer than this, s.
-    #[arg(long, default_value_t = 300.0)]
-    split_gap_s: f64,
-    /// Intervals between fixes up to this long are interpolated straight; longer ones are gaps,
-    /// checked for stops and matched to their distance, s.
-    #[arg(long, default_value_t = 2.5)]
-    min_gap_s: f64,
-    /// A gap ending within this distance of its start is idle (zero speed), m.
-    #[arg(long, default_value_t = 5.0)]
-    idle_radius_m: f64,
-    /// A gap also holds a stop when it covers less than this fraction of the distance the
-    /// slower of its end speeds would cover.
-    #[arg(long, default_value_t = 0.8)]
-    stop_distance_ratio: f64,
-    /// Fill moving gaps by straight-line speed interpolation instead of matching the distance
-    /// between their fixes.
-    #[arg(long)]
-    linear_fill: bool,
-    /// Drop segments with fewer fixes than this.
-    #[arg(long, default_value_t = 2)]
-    min_segment_fixes: usize,
-    /// Scale the receiver's speed so the trace covers the chords between the fixes (a window
-    /// of 15 intervals each side): for receivers whose speed under- or over-reads (MTK loggers,
-    /// about 6 % low). Off by default: the trace carries the receiver's own series.
-    #[arg(long)]
-    distance_true: bool,
+    #[command(flatten)]
+    clean: CleanOptions,
     /// MCAP or ULog topic to read (default: the best GPS topic).
     #[arg(long)]
     topic: Option<String>,
@@ -153,22 +101,8 @@ impl IngestArgs {
             read.csv.speed_unit = Some(u.parse::<SpeedUnit>()?);
         }
         let clean = CleanOptions {
-            min_fix_type: self.min_fix_type,
-            max_eph_m: self.max_eph_m,
-            max_hdop: self.max_hdop,
-            max_speed_mps: self.max_speed_kmh / 3.6,
-            max_accel_mps2: self.max_accel_mps2,
-            position_noise_m: self.position_noise_m,
-            max_interp_gap_s: self.max_interp_gap_s,
-            split_gap_s: self.split_gap_s,
-            min_gap_s: self.min_gap_s,
-            idle_radius_m: self.idle_radius_m,
-            stop_distance_ratio: self.stop_distance_ratio,
-            match_gap_distance: !self.linear_fill,
             step_s: (!self.no_resample).then_some(self.step),
-            smooth_s: self.smooth,
-            min_segment_fixes: self.min_segment_fixes,
-            distance_true_speed: self.distance_true,
+            ..self.clean.clone()
         };
         clean.validate()?;
         Ok((read, clean))
