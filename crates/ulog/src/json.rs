@@ -2,7 +2,7 @@
 //! of the log clock as the keys say): `drivecycle ulog … --json`.
 
 use crate::text::TextMessage;
-use crate::{InfoValue, Ulog, Value};
+use crate::{Dataset, InfoValue, Ulog, Value};
 use serde_json::{json, Map, Value as Json};
 
 /// A logged value: integers as integers, floats as numbers (NaN and infinities as null),
@@ -103,6 +103,18 @@ pub fn params(
         })
         .collect();
     json!({"log": u.origin, "parameters": list})
+}
+
+/// `ulog csv --json`: the log, each file written (its path and dataset) with its topic,
+/// instance and sample count, and what damage cost.
+pub fn csv_files(origin: &str, files: &[(String, &Dataset<'_>)], damage: &[String]) -> Json {
+    let files: Vec<Json> = files
+        .iter()
+        .map(|(path, d)| {
+            json!({"path": path, "topic": d.name, "multi_id": d.multi_id, "samples": d.len()})
+        })
+        .collect();
+    json!({"log": origin, "files": files, "damage": damage})
 }
 
 /// `ulog messages --json`: one object per message, in time order.

@@ -124,6 +124,39 @@ pub enum ParamChanges {
     Initial,
 }
 
+/// Which default values `ulog_params -d` lists.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum DefaultKind {
+    /// System-wide defaults.
+    System,
+    /// Defaults of the current setup (airframe).
+    #[cfg_attr(feature = "clap", value(name = "current_setup"))]
+    CurrentSetup,
+}
+
+/// The parameters `ulog_params` lists: the initial values, or with `default` the log's default
+/// values of that kind (none when it has no defaults of that kind); `None` when the log has no
+/// default parameters at all.
+pub fn listed_params<'u>(
+    u: &'u Ulog<'_>,
+    default: Option<DefaultKind>,
+) -> Option<&'u BTreeMap<String, InfoValue>> {
+    static EMPTY: BTreeMap<String, InfoValue> = BTreeMap::new();
+    let Some(kind) = default else {
+        return Some(&u.initial_parameters);
+    };
+    if !u.has_default_parameters() {
+        return None;
+    }
+    // The bit of the default type in the log's parameter-default messages.
+    let bit = match kind {
+        DefaultKind::System => 0,
+        DefaultKind::CurrentSetup => 1,
+    };
+    Some(u.default_parameters.get(&bit).unwrap_or(&EMPTY))
+}
+
 /// `ulog_params`: `params` (the log's initial or default parameters) as `name,value` lines
 /// with `delimiter`, and the changes the log records as `changes` says.
 pub fn params(

@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use clap::{Args, Subcommand, ValueEnum};
+use clap::{Args, Subcommand};
 use drivecycle_ingest::{McapCompression, McapEncoding, UlogMcapOptions};
-use drivecycle_ulog::text::{self, ParamChanges};
+use drivecycle_ulog::text::{self, DefaultKind, ParamChanges};
 use drivecycle_ulog::{pyfmt, ReadOptions, TopicFilter, Ulog};
 
 #[derive(Subcommand)]
@@ -88,15 +88,6 @@ pub struct InfoArgs {
     /// (pyulog's `ulog_info` without `-v`).
     #[arg(long)]
     brief: bool,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum DefaultKind {
-    /// System-wide defaults.
-    System,
-    /// Defaults of the current setup (airframe).
-    #[value(name = "current_setup")]
-    CurrentSetup,
 }
 
 #[derive(Args)]
@@ -212,26 +203,13 @@ fn info(a: &InfoArgs, json: bool) -> anyhow::Result<()> {
 fn params(a: &ParamsArgs, json: bool) -> anyhow::Result<()> {
     let data = read(&a.file)?;
     let u = parse(&data, &a.file, TopicFilter::All)?;
-    let mut initial = a.initial;
-    let params = match a.default {
-        None => &u.initial_parameters,
-        Some(kind) => {
-            if !u.has_default_parameters() {
-                bail!(
-                    "{}: log does not contain default parameters",
-                    a.file.display()
-                );
-            }
-            initial = true;
-            let bit = match kind {
-                DefaultKind::System => 0,
-                DefaultKind::CurrentSetup => 1,
-            };
-            static EMPTY: std::collections::BTreeMap<String, drivecycle_ulog::InfoValue> =
-                std::collections::BTreeMap::new();
-            u.default_parameters.get(&bit).unwrap_or(&EMPTY)
-        }
+    let Some(params) = text::listed_params(&u, a.default) else {
+        bail!(
+            "{}: log does not contain default parameters",
+            a.file.display()
+        );
     };
+    let initial = a.initial || a.default.is_some();
     if json {
         return crate::output::print_json(&drivecycle_ulog::json::params(&u, params, initial));
     }
@@ -287,19 +265,14 @@ fn csv(a: &CsvArgs, json: bool) -> anyhow::Result<()> {
             pyfmt::write_csv(d, &a.delimiter, w)?;
             Ok(())
         })?;
-        written.push(serde_json::json!({
-            "path": path.display().to_string(),
-            "topic": d.name,
-            "multi_id": d.multi_id,
-            "samples": d.len(),
-        }));
+        written.push((path.display().to_string(), d));
     }
     if json {
-        crate::output::print_json(&serde_json::json!({
-            "log": a.file.display().to_string(),
-            "files": written,
-            "damage": u.damage.summary_lines(),
-        }))?;
+        let origin = a.file.display().to_string();
+        let damage = u.damage.summary_lines();
+        crate::output::print_json(&drivecycle_ulog::json::csv_files(
+            &origin, &written, &damage,
+        ))?;
     }
     warn_each(&a.file, &u.damage.summary_lines());
     Ok(())
