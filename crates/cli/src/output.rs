@@ -1,8 +1,7 @@
 //! The files the commands write follow drivecycle-output's rules (docs/outputs.md); this
-//! module adds what only a terminal program does: JSON on stdout, MCAP bytes put in place.
+//! module adds what only a terminal program does: JSON on stdout.
 
 use std::io::Write;
-use std::path::Path;
 
 pub use drivecycle_output::*;
 
@@ -12,10 +11,4 @@ pub fn print_json(value: &impl serde::Serialize) -> anyhow::Result<()> {
     serde_json::to_writer_pretty(&mut out, value)?;
     writeln!(out)?;
     Ok(())
-}
-
-/// Writes a cycle as MCAP (see `drivecycle_pipeline::mcap::cycle_bytes`).
-pub fn write_cycle_mcap(path: &Path, c: &drivecycle_cycle::Cycle) -> anyhow::Result<()> {
-    let bytes = drivecycle_pipeline::mcap::cycle_bytes(c)?;
-    write_bytes(path, &bytes)
 }

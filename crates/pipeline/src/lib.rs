@@ -22,6 +22,7 @@
 
 pub mod checks;
 pub mod commands;
+pub mod encode;
 pub mod energy;
 pub mod files;
 pub mod folder;

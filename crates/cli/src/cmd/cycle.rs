@@ -1,12 +1,12 @@
 //! `drivecycle stats | microtrips | build | compare`: statistics of cycles and traces, their
 //! micro-trips, and building a representative cycle from a population of traces.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::{Args, Subcommand, ValueEnum};
 use drivecycle_cycle::{BuildOptions, Grouping, StatsOptions, Weights};
 use drivecycle_pipeline::commands::{self, load_all};
-use drivecycle_pipeline::text;
+use drivecycle_pipeline::{encode, text};
 
 use crate::term::Notes;
 
@@ -211,18 +211,12 @@ fn run_stats(a: StatsArgs) -> anyhow::Result<()> {
 /// over one of the `inputs`.
 fn write_table_or_json<T: serde::Serialize>(
     inputs: &[String],
-    path: &std::path::Path,
+    path: &Path,
     rows: &[T],
     json: &impl serde::Serialize,
 ) -> anyhow::Result<()> {
-    let inputs: Vec<&std::path::Path> = inputs.iter().map(std::path::Path::new).collect();
-    crate::output::guard(inputs.iter().copied(), [path])?;
-    if drivecycle_trace::is_parquet_path(path) {
-        let bytes = drivecycle_pipeline::parquet::records_bytes(rows)?;
-        crate::output::write_bytes(path, &bytes)
-    } else {
-        crate::output::write_json(path, json)
-    }
+    crate::output::guard(inputs.iter().map(Path::new), [path])?;
+    crate::output::write_bytes(path, &encode::rows_or_json(path, rows, json)?)
 }
 
 fn run_microtrips(a: MicrotripsArgs) -> anyhow::Result<()> {
@@ -243,7 +237,7 @@ fn run_build(a: BuildArgs) -> anyhow::Result<()> {
         a.traces
             .iter()
             .chain(&a.offer)
-            .map(std::path::Path::new)
+            .map(Path::new)
             .chain(a.vehicle.as_deref()),
         [a.output.as_path()],
     )?;
@@ -271,11 +265,7 @@ fn run_build(a: BuildArgs) -> anyhow::Result<()> {
     for w in &r.warnings {
         crate::term::note(&format!("warning: {}", w.message));
     }
-    if crate::output::wants_mcap(&a.output) {
-        crate::output::write_cycle_mcap(&a.output, &r.cycle)?;
-    } else {
-        crate::output::write_file(&a.output, |w| Ok(r.cycle.write_csv(w)?))?;
-    }
+    crate::output::write_bytes(&a.output, &encode::cycle_file(&a.output, &r.cycle)?)?;
     if a.json {
         return crate::output::print_json(&report);
     }

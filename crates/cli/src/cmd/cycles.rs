@@ -1,6 +1,9 @@
 //! `drivecycle cycles`: the bundled drive cycles.
 
+use std::path::Path;
+
 use clap::{Args, Subcommand, ValueEnum};
+use drivecycle_pipeline::encode;
 
 #[derive(Subcommand)]
 pub enum Commands {
@@ -36,29 +39,14 @@ impl Commands {
     pub fn run(self) -> anyhow::Result<()> {
         let Commands::Cycles(a) = self;
         if let Some(name) = a.export {
-            crate::output::guard([std::path::Path::new(&name)], a.output.as_deref())?;
+            crate::output::guard([Path::new(&name)], a.output.as_deref())?;
             let c = drivecycle_cycle::Cycle::load(&name)?;
-            if a.format == Format::Fastsim {
-                use drivecycle_cycle::fastsim::{write_fastsim_csv, write_fastsim_json};
-                let json = |p: &std::path::Path| {
-                    p.extension()
-                        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
-                };
-                match &a.output {
-                    Some(p) if json(p) => {
-                        crate::output::write_file(p, |w| Ok(write_fastsim_json(&c, w)?))?
-                    }
-                    Some(p) => crate::output::write_file(p, |w| Ok(write_fastsim_csv(&c, w)?))?,
-                    None => write_fastsim_csv(&c, std::io::stdout().lock())?,
-                }
-                return Ok(());
-            }
-            match &a.output {
-                Some(p) if crate::output::wants_mcap(p) => crate::output::write_cycle_mcap(p, &c)?,
-                Some(p) => crate::output::write_file(p, |w| Ok(c.write_csv(w)?))?,
-                None => c.write_csv(std::io::stdout().lock())?,
-            }
-            return Ok(());
+            let to = a.output.as_deref().unwrap_or(Path::new("-"));
+            let bytes = match a.format {
+                Format::Csv => encode::cycle_file(to, &c)?,
+                Format::Fastsim => encode::fastsim_cycle_file(to, &c)?,
+            };
+            return crate::output::write_bytes(to, &bytes);
         }
         let rows = drivecycle_pipeline::commands::bundled_cycles()?;
         if a.json {

@@ -229,15 +229,7 @@ fn run_sim(a: SimArgs) -> anyhow::Result<()> {
     let r = simulate(&v, &cycle, &opts)?;
     // Everything is computed before any file is touched, and each file is written whole.
     if let Some(p) = &a.out {
-        if crate::output::wants_mcap(p) {
-            write_bytes(p, &drivecycle_pipeline::mcap::steps_bytes(&r.steps)?)?;
-        } else if drivecycle_trace::is_parquet_path(p) {
-            // The CSV's columns, values unrounded, units as field metadata.
-            let bytes = drivecycle_pipeline::parquet::records_bytes(&r.steps)?;
-            write_bytes(p, &bytes)?;
-        } else {
-            write_file(p, |w| Ok(drivecycle_sim::csv::write_steps(w, &r.steps)?))?;
-        }
+        write_bytes(p, &drivecycle_pipeline::encode::steps_file(p, &r.steps)?)?;
     }
     if let Some(p) = &a.summary {
         write_json(p, &r.summary)?;
