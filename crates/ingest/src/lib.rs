@@ -45,5 +45,5 @@ pub use ulog::{read_ulog_gps, read_ulog_gps_from, Ulog, UlogGpsOptions};
 #[cfg(feature = "mcap")]
 pub use ulog_mcap::{
     foxglove_log_level, mcap_topic, ros1_name, ulog_to_mcap, McapCompression, McapEncoding,
-    UlogMcapOptions, UlogMcapSummary,
+    UlogMcapOptions, UlogMcapReport, UlogMcapSummary,
 };

@@ -67,10 +67,13 @@ pub enum McapCompression {
 
 /// Options of [`ulog_to_mcap`].
 #[derive(Debug, Clone, Default)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct UlogMcapOptions {
-    /// Sample encoding.
+    /// How topic samples are encoded.
+    #[cfg_attr(feature = "clap", arg(long, value_enum, default_value_t = McapEncoding::Ros1Msg))]
     pub encoding: McapEncoding,
     /// Chunk compression.
+    #[cfg_attr(feature = "clap", arg(long, value_enum, default_value_t = McapCompression::Zstd))]
     pub compression: McapCompression,
 }
 
@@ -99,6 +102,16 @@ pub struct UlogMcapSummary {
     pub file_corruption: bool,
     /// What damage cost, one line per kind (empty for a sound log).
     pub damage: Vec<String>,
+}
+
+/// `ulog mcap --json`: the log, the MCAP file, the seconds it took, and the summary.
+#[derive(Debug, serde::Serialize)]
+pub struct UlogMcapReport<'a> {
+    pub log: String,
+    pub output: String,
+    pub seconds: f64,
+    #[serde(flatten)]
+    pub summary: &'a UlogMcapSummary,
 }
 
 impl UlogMcapSummary {

@@ -14,6 +14,7 @@ use drivecycle_cycle::{
 
 use crate::commands::{BuildReport, BundledCycle, CompareReport, MicrotripsReport};
 use crate::ingest_job::Summary;
+use crate::report::Rendered;
 use crate::results::RunInfo;
 use crate::{files, Done};
 
@@ -494,6 +495,26 @@ fn build_lines(out: &mut String, report: &BuildReport, output: &Path) -> fmt::Re
         writeln!(out, "warning: {}", w.message)?;
     }
     Ok(())
+}
+
+/// `report`'s line: the page and the charts drawn into the results directory `dir`.
+pub fn report(dir: &Path, r: &Rendered) -> String {
+    format!(
+        "wrote {} and {} charts in {}\n",
+        dir.join(files::REPORT_HTML).display(),
+        r.charts.len(),
+        dir.join(files::CHARTS_DIR).display()
+    )
+}
+
+/// `report --json`: the page, the charts folder, the number of charts and every file written.
+pub fn report_json(dir: &Path, r: &Rendered) -> serde_json::Value {
+    serde_json::json!({
+        "report": dir.join(files::REPORT_HTML).display().to_string(),
+        "charts_dir": dir.join(files::CHARTS_DIR).display().to_string(),
+        "charts": r.charts.len(),
+        "files": r.files.iter().map(|f| f.path.clone()).collect::<Vec<_>>(),
+    })
 }
 
 /// `run --json`: the figures of [`run`]'s text in SI-named keys, and the whole simulation

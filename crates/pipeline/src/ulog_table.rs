@@ -53,6 +53,15 @@ pub struct Sidecar {
     pub columns: Vec<ColumnJson>,
 }
 
+/// `ulog table --json`: the table file, its sidecar's file, and the sidecar.
+#[derive(serde::Serialize)]
+pub struct Written<'a> {
+    pub output: String,
+    pub columns_json: Option<String>,
+    #[serde(flatten)]
+    pub table: &'a Sidecar,
+}
+
 impl Sidecar {
     /// The sidecar of the table of the log `log` on `grid` at `rate_hz`, its columns `infos`.
     pub fn new(log: String, rate_hz: f64, grid: &Grid, infos: &[ColumnInfo]) -> Sidecar {

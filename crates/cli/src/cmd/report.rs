@@ -8,8 +8,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::{Args, Subcommand};
-use drivecycle_pipeline::files;
-use drivecycle_pipeline::folder;
+use drivecycle_pipeline::{files, folder, text};
 
 use crate::output::write_bytes;
 
@@ -62,19 +61,9 @@ impl Commands {
         }
         crate::output::write_json(&a.dir.join(files::RUN_JSON), &run)?;
         if a.json {
-            return crate::output::print_json(&serde_json::json!({
-                "report": a.dir.join(files::REPORT_HTML).display().to_string(),
-                "charts_dir": a.dir.join(files::CHARTS_DIR).display().to_string(),
-                "charts": r.charts.len(),
-                "files": r.files.iter().map(|f| f.path.clone()).collect::<Vec<_>>(),
-            }));
+            return crate::output::print_json(&text::report_json(&a.dir, &r));
         }
-        println!(
-            "wrote {} and {} charts in {}",
-            a.dir.join(files::REPORT_HTML).display(),
-            r.charts.len(),
-            a.dir.join(files::CHARTS_DIR).display()
-        );
+        crate::term::print(&text::report(&a.dir, &r))?;
         Ok(())
     }
 }

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand};
-use drivecycle_ingest::{McapCompression, McapEncoding, UlogMcapOptions};
+use drivecycle_ingest::{UlogMcapOptions, UlogMcapReport};
 use drivecycle_ulog::text::{self, DefaultKind, ParamChanges};
 use drivecycle_ulog::{pyfmt, ReadOptions, TopicFilter, Ulog};
 
@@ -66,12 +66,8 @@ pub struct McapArgs {
     /// The MCAP file to write (`-` for stdout).
     #[arg(short = 'o', long, value_name = "FILE")]
     output: PathBuf,
-    /// How topic samples are encoded.
-    #[arg(long, value_enum, default_value = "ros1msg")]
-    encoding: McapEncoding,
-    /// Chunk compression.
-    #[arg(long, value_enum, default_value = "zstd")]
-    compression: McapCompression,
+    #[command(flatten)]
+    options: UlogMcapOptions,
 }
 
 #[derive(Args)]
@@ -280,10 +276,6 @@ fn csv(a: &CsvArgs, json: bool) -> anyhow::Result<()> {
 
 fn mcap(a: &McapArgs, json: bool) -> anyhow::Result<()> {
     crate::output::guard([a.file.as_path()], [a.output.as_path()])?;
-    let opts = UlogMcapOptions {
-        encoding: a.encoding,
-        compression: a.compression,
-    };
     let f =
         std::fs::File::open(&a.file).with_context(|| format!("reading {}", a.file.display()))?;
     let start = std::time::Instant::now();
@@ -293,21 +285,13 @@ fn mcap(a: &McapArgs, json: bool) -> anyhow::Result<()> {
             f,
             &a.file.display().to_string(),
             w,
-            &opts,
+            &a.options,
         )?);
         Ok(())
     })?;
     let Some(s) = sum else { return Ok(()) };
     if json && !crate::output::is_stdout(&a.output) {
-        #[derive(serde::Serialize)]
-        struct Out<'a> {
-            log: String,
-            output: String,
-            seconds: f64,
-            #[serde(flatten)]
-            summary: &'a drivecycle_ingest::UlogMcapSummary,
-        }
-        crate::output::print_json(&Out {
+        crate::output::print_json(&UlogMcapReport {
             log: a.file.display().to_string(),
             output: a.output.display().to_string(),
             seconds: start.elapsed().as_secs_f64(),

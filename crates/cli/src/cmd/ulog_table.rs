@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use anyhow::bail;
 use clap::{Args, ValueEnum};
 use drivecycle_pipeline::ulog_table::{
-    parquet_bytes, reordered_warnings, sidecar_path, write_csv, Sidecar,
+    parquet_bytes, reordered_warnings, sidecar_path, write_csv, Sidecar, Written,
 };
 use drivecycle_ulog::table::{self, Column, Grid, MethodChoice};
 use drivecycle_ulog::TopicFilter;
@@ -143,14 +143,7 @@ pub fn run(a: &TableArgs, json: bool) -> anyhow::Result<()> {
     }
     super::ulog::warn_each(&a.file, &u.damage.summary_lines());
     if json && !stdout {
-        #[derive(serde::Serialize)]
-        struct Out<'a> {
-            output: String,
-            columns_json: Option<String>,
-            #[serde(flatten)]
-            table: &'a Sidecar,
-        }
-        crate::output::print_json(&Out {
+        crate::output::print_json(&Written {
             output: a.output.display().to_string(),
             columns_json: sidecar_path.as_ref().map(|p| p.display().to_string()),
             table: &sidecar,
