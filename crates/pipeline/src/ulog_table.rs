@@ -5,9 +5,132 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use drivecycle_ingest::ulog::pyfmt;
+use drivecycle_ingest::ulog::table::{self, Column, ColumnInfo, Grid, MethodChoice, Spec};
 #[cfg(feature = "parquet")]
 use drivecycle_ingest::ulog::table::{Cell, ColumnKind};
-use drivecycle_ingest::ulog::table::{Column, ColumnInfo, Grid};
+use drivecycle_ingest::ulog::{ReadOptions, Ulog};
+
+/// What `ulog table` samples: which columns, on what time base, by which method. With the
+/// `clap` feature these are `ulog table`'s flags.
+#[derive(Debug, Clone)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
+pub struct TableOptions {
+    /// Columns, comma-separated: `TOPIC` (all its fields), `TOPIC.FIELD` (a flattened field as
+    /// `ulog csv` names it: `accel[2]`, `esc[0].esc_rpm`; an array or nested name without an
+    /// index takes all its elements), `TOPIC:N…` for instance N, and `…=linear` or `…=hold` to
+    /// set that column's method. Example: `vehicle_gps_position.lat,sensor_accel:1.x=hold`.
+    #[cfg_attr(
+        feature = "clap",
+        arg(
+            short = 'm',
+            long = "messages",
+            value_name = "TOPIC[:N][.FIELD][=METHOD],…"
+        )
+    )]
+    pub columns: String,
+    /// Rows per second of the time base. Rows run from the first sample of the chosen topics
+    /// to the last, at whole microseconds of the log clock.
+    #[cfg_attr(feature = "clap", arg(long = "rate", value_name = "HZ"))]
+    pub rate_hz: f64,
+    /// Method of every column without its own `=METHOD`. `auto`: linear for float and double
+    /// fields, hold-last for integers, bools, chars and enums (a state is not interpolated).
+    #[cfg_attr(feature = "clap", arg(long, value_enum, default_value = "auto"))]
+    pub method: MethodChoice,
+    /// Max age, s: a cell is empty when no sample of its topic lies this close (hold-last:
+    /// since the last sample; linear: the samples around it are farther apart than this).
+    /// Default: twice the topic's median sample interval, so one lost sample is bridged and a
+    /// longer silence shows as empty cells.
+    #[cfg_attr(feature = "clap", arg(long = "max-age", value_name = "SECONDS"))]
+    pub max_age_s: Option<f64>,
+    /// First row at this log time, s (the log clock: `timestamp` / 1e6). Default: the first
+    /// sample of the chosen topics.
+    #[cfg_attr(feature = "clap", arg(long = "start", value_name = "SECONDS"))]
+    pub start_s: Option<f64>,
+    /// No row after this log time, s. Default: the last sample of the chosen topics.
+    #[cfg_attr(feature = "clap", arg(long = "end", value_name = "SECONDS"))]
+    pub end_s: Option<f64>,
+}
+
+impl TableOptions {
+    /// The column list, once the rate, max age, start and end are checked.
+    pub fn specs(&self) -> anyhow::Result<Vec<Spec>> {
+        if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
+            anyhow::bail!(
+                "--rate must be a positive number of rows per second, not {}",
+                self.rate_hz
+            );
+        }
+        if let Some(m) = self.max_age_s {
+            if !(m.is_finite() && m >= 0.0) {
+                anyhow::bail!("--max-age must be a number of seconds ≥ 0, not {m}");
+            }
+        }
+        log_us(self.start_s, "start")?;
+        log_us(self.end_s, "end")?;
+        Ok(table::parse_specs(&self.columns)?)
+    }
+}
+
+/// `--start`/`--end` as µs of the log clock.
+fn log_us(s: Option<f64>, what: &str) -> anyhow::Result<Option<u64>> {
+    match s {
+        None => Ok(None),
+        Some(s) if s.is_finite() && s >= 0.0 && s * 1e6 < u64::MAX as f64 => {
+            Ok(Some((s * 1e6).round() as u64))
+        }
+        Some(s) => anyhow::bail!("--{what} must be a log time in seconds ≥ 0, not {s}"),
+    }
+}
+
+/// A table sampled from a log: its columns (which read the log), its time base, its sidecar,
+/// and the warnings about the log's samples.
+pub struct Sampled<'d, 'a> {
+    pub columns: Vec<Column<'d, 'a>>,
+    pub grid: Grid,
+    pub sidecar: Sidecar,
+    pub warnings: Vec<String>,
+}
+
+/// The table `opts` asks of the log `u` (read from `data` with only the topics of `specs`),
+/// named `origin`. A topic with no samples is an error that lists the topics the log has.
+pub fn sample<'d, 'a>(
+    data: &'a [u8],
+    u: &'d Ulog<'a>,
+    origin: &str,
+    specs: &[Spec],
+    opts: &TableOptions,
+) -> anyhow::Result<Sampled<'d, 'a>> {
+    if let Some(s) = specs
+        .iter()
+        .find(|s| !u.datasets.iter().any(|d| d.name == s.topic))
+    {
+        // Only the chosen topics were read: read the rest to say what there is.
+        let all = Ulog::parse_with(data, origin, &ReadOptions::default())?;
+        return Err(table::TableError::NoTopic {
+            origin: origin.to_string(),
+            topic: s.topic.clone(),
+            topics: table::topic_names(&all),
+        }
+        .into());
+    }
+    let (columns, infos) = table::columns(u, origin, specs, opts.method, opts.max_age_s)?;
+    let warnings = reordered_warnings(origin, &infos);
+    let start = log_us(opts.start_s, "start")?;
+    let grid = table::grid(
+        &columns,
+        opts.rate_hz,
+        start,
+        log_us(opts.end_s, "end")?,
+        origin,
+    )?;
+    let sidecar = Sidecar::new(origin.to_string(), opts.rate_hz, &grid, &infos);
+    Ok(Sampled {
+        columns,
+        grid,
+        sidecar,
+        warnings,
+    })
+}
 
 /// What `<OUT stem>.columns.json` says of one column.
 #[derive(serde::Serialize)]
