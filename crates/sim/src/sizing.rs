@@ -85,18 +85,43 @@ pub struct SizingRequest {
     pub wh_per_km: Option<f64>,
 }
 
+/// What is asked of a pack, before the vehicle fills in what is not given
+/// ([`SizingRequest::for_vehicle`]). With the `clap` feature, `size-battery`'s flags.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
+pub struct SizingTarget {
+    /// Range wanted, km.
+    #[cfg_attr(feature = "clap", arg(long))]
+    pub range_km: f64,
+    /// Energy per km to size for instead of the cycles', Wh/km.
+    #[cfg_attr(feature = "clap", arg(long))]
+    pub wh_per_km: Option<f64>,
+    /// Controller voltage, V (default: the vehicle's pack voltage).
+    #[cfg_attr(feature = "clap", arg(long = "voltage-v", value_name = "VOLTAGE_V"))]
+    pub controller_voltage_v: Option<f64>,
+    /// Power for the peak-current check, kW (default: the motor's peak power).
+    #[cfg_attr(feature = "clap", arg(long))]
+    pub peak_power_kw: Option<f64>,
+    /// Which energy per km sizes the pack.
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, value_enum, default_value = "quasi-static")
+    )]
+    pub basis: SizingBasis,
+}
+
 impl SizingRequest {
-    /// A request for `range_km` built from `vehicle`'s cells, at `controller_voltage_v` (default:
-    /// the vehicle's pack voltage) and `peak_power_kw` (default: the motor's peak power). Errors
-    /// when the vehicle file gives a whole pack: sizing arranges cells.
-    pub fn for_vehicle(
-        vehicle: &Vehicle,
-        range_km: f64,
-        controller_voltage_v: Option<f64>,
-        peak_power_kw: Option<f64>,
-        basis: SizingBasis,
-        wh_per_km: Option<f64>,
-    ) -> Result<Self, SimError> {
+    /// The request `target` makes of `vehicle`'s cells: at the vehicle's pack voltage and its
+    /// motor's peak power unless `target` gives them. Errors when the vehicle file gives a whole
+    /// pack: sizing arranges cells.
+    pub fn for_vehicle(vehicle: &Vehicle, target: &SizingTarget) -> Result<Self, SimError> {
+        let SizingTarget {
+            range_km,
+            wh_per_km,
+            controller_voltage_v,
+            peak_power_kw,
+            basis,
+        } = *target;
         let cell = CellSpec::from_vehicle(vehicle).ok_or_else(|| SimError::Request {
             message: "the vehicle file gives [battery.pack]; sizing needs a cell spec in \
                       [battery.cells]"
@@ -344,20 +369,25 @@ mod tests {
     #[test]
     fn a_request_for_the_vehicle_fills_what_is_not_given() {
         let v = Vehicle::default_study();
-        let r =
-            SizingRequest::for_vehicle(&v, 120.0, None, None, SizingBasis::Forward, None).unwrap();
+        let target = |voltage, power, basis, wh_per_km| SizingTarget {
+            range_km: 120.0,
+            wh_per_km,
+            controller_voltage_v: voltage,
+            peak_power_kw: power,
+            basis,
+        };
+        let r = SizingRequest::for_vehicle(&v, &target(None, None, SizingBasis::Forward, None))
+            .unwrap();
         assert_eq!(r.controller_voltage_v, v.pack().voltage_v);
         assert_eq!(r.peak_power_kw, v.motor.peak_power_kw);
         assert_eq!(Some(r.cell), CellSpec::from_vehicle(&v));
-        let r = SizingRequest::for_vehicle(
-            &v,
-            120.0,
+        let asked = target(
             Some(72.0),
             Some(30.0),
             SizingBasis::QuasiStatic,
             Some(150.0),
-        )
-        .unwrap();
+        );
+        let r = SizingRequest::for_vehicle(&v, &asked).unwrap();
         assert_eq!((r.controller_voltage_v, r.peak_power_kw), (72.0, 30.0));
         assert_eq!(r.wh_per_km, Some(150.0));
     }
@@ -366,8 +396,14 @@ mod tests {
     fn a_whole_pack_cannot_be_sized() {
         let mut v = Vehicle::default_study();
         v.battery.cells = None;
-        let e = SizingRequest::for_vehicle(&v, 120.0, None, None, SizingBasis::QuasiStatic, None)
-            .unwrap_err();
+        let target = SizingTarget {
+            range_km: 120.0,
+            wh_per_km: None,
+            controller_voltage_v: None,
+            peak_power_kw: None,
+            basis: SizingBasis::QuasiStatic,
+        };
+        let e = SizingRequest::for_vehicle(&v, &target).unwrap_err();
         assert_eq!(
             e.to_string(),
             "the vehicle file gives [battery.pack]; sizing needs a cell spec in [battery.cells]"

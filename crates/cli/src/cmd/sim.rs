@@ -8,7 +8,7 @@ use clap::{Args, Subcommand};
 use drivecycle_cycle::Cycle;
 use drivecycle_sim::{
     gear_report, simulate, size_battery, sweep_counted, text, ControllerKind, Param, SimOptions,
-    SizingBasis, SizingRequest, Vehicle, DEFAULT_VEHICLE_TOML,
+    SizingRequest, SizingTarget, Vehicle, DEFAULT_VEHICLE_TOML,
 };
 
 use crate::output::{print_json, write_bytes, write_file, write_json};
@@ -130,24 +130,11 @@ pub struct SweepArgs {
 
 #[derive(Args)]
 pub struct SizeArgs {
-    /// Range wanted, km.
-    #[arg(long)]
-    range_km: f64,
+    #[command(flatten)]
+    target: SizingTarget,
     /// Cycle (repeat for several; the hungriest sizes the pack).
     #[arg(long = "cycle", value_name = "CYCLE")]
     cycles: Vec<String>,
-    /// Energy per km to size for instead of the cycles', Wh/km.
-    #[arg(long)]
-    wh_per_km: Option<f64>,
-    /// Controller voltage, V (default: the vehicle's pack voltage).
-    #[arg(long)]
-    voltage_v: Option<f64>,
-    /// Power for the peak-current check, kW (default: the motor's peak power).
-    #[arg(long)]
-    peak_power_kw: Option<f64>,
-    /// Which energy per km sizes the pack.
-    #[arg(long, value_enum, default_value = "quasi-static")]
-    basis: SizingBasis,
     #[command(flatten)]
     vehicle: VehicleOpt,
     /// Print JSON instead of text.
@@ -283,14 +270,7 @@ fn run_sweep(a: SweepArgs) -> anyhow::Result<()> {
 fn run_size(a: SizeArgs) -> anyhow::Result<()> {
     let v = a.vehicle.load()?;
     let cycles = load_cycles(&a.cycles)?;
-    let req = SizingRequest::for_vehicle(
-        &v,
-        a.range_km,
-        a.voltage_v,
-        a.peak_power_kw,
-        a.basis,
-        a.wh_per_km,
-    )?;
+    let req = SizingRequest::for_vehicle(&v, &a.target)?;
     let r = size_battery(&v, &cycles, &req)?;
     if a.json {
         return print_json(&r);
