@@ -66,6 +66,16 @@ impl Weights {
         Ok(())
     }
 
+    /// The default weights with each `name=weight` of `settings` set, in order
+    /// ([`Weights::set_from_str`]).
+    pub fn with_settings(settings: &[impl AsRef<str>]) -> Result<Weights, CycleError> {
+        let mut w = Weights::default();
+        for s in settings {
+            w.set_from_str(s.as_ref())?;
+        }
+        Ok(w)
+    }
+
     /// Parses `name=weight` (e.g. `avg_speed=2`) and sets it.
     pub fn set_from_str(&mut self, s: &str) -> Result<(), CycleError> {
         let names = || {

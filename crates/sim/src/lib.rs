@@ -35,7 +35,7 @@ pub use analysis::{
 pub use error::SimError;
 pub use forward::{simulate, simulate_summary, EnergyFlows, SimOptions, SimResult, Step, Summary};
 pub use sizing::{size_battery, CellSpec, SizingBasis, SizingRequest, SizingResult, SizingTarget};
-pub use sweep::{sweep, sweep_counted, Param, SweepRow};
+pub use sweep::{sweep, sweep_counted, Param, SweepRange, SweepRow, SweepTable};
 pub use vehicle::{
     air_density_kg_m3, AirDensity, Ambient, Aux, Axles, Battery, Body, Brakes, Cells,
     ControllerKind, Driveline, DrivenAxle, Driver, Gearbox, LimitMode, Limits, Mass, Motor, Ocv,

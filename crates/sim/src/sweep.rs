@@ -38,6 +38,39 @@ pub enum Param {
     AuxW,
 }
 
+/// A parameter and the evenly spaced values it is swept over. With the `clap` feature,
+/// `sweep`'s flags.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
+pub struct SweepRange {
+    /// The parameter to vary (mass_kg is the total mass; the curb mass takes the change).
+    #[cfg_attr(feature = "clap", arg(long, value_enum))]
+    pub param: Param,
+    /// First value.
+    #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
+    pub from: f64,
+    /// Last value.
+    #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
+    pub to: f64,
+    /// Number of values, evenly spaced (ends included).
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = 5))]
+    pub steps: usize,
+}
+
+impl SweepRange {
+    /// The values, checked ([`Param::values`]).
+    pub fn values(&self) -> Result<Vec<f64>, SimError> {
+        self.param.values(self.from, self.to, self.steps)
+    }
+}
+
+/// `sweep --json`: the parameter's name and the rows.
+#[derive(Debug, Serialize)]
+pub struct SweepTable<'a> {
+    pub param: &'a str,
+    pub rows: &'a [SweepRow],
+}
+
 impl Param {
     /// Every parameter, in the order the command line lists them.
     pub const ALL: [Param; 6] = [

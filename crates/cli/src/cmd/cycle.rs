@@ -73,11 +73,7 @@ struct WeightArgs {
 
 impl WeightArgs {
     fn weights(&self) -> anyhow::Result<Weights> {
-        let mut w = Weights::default();
-        for s in &self.weights {
-            w.set_from_str(s)?;
-        }
-        Ok(w)
+        Ok(Weights::with_settings(&self.weights)?)
     }
 }
 

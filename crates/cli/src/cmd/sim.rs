@@ -7,8 +7,8 @@ use anyhow::Context;
 use clap::{Args, Subcommand};
 use drivecycle_cycle::Cycle;
 use drivecycle_sim::{
-    gear_report, simulate, size_battery, sweep_counted, text, ControllerKind, Param, SimOptions,
-    SizingRequest, SizingTarget, Vehicle, DEFAULT_VEHICLE_TOML,
+    gear_report, simulate, size_battery, sweep_counted, text, ControllerKind, SimOptions,
+    SizingRequest, SizingTarget, SweepRange, SweepTable, Vehicle, DEFAULT_VEHICLE_TOML,
 };
 
 use crate::output::{print_json, write_bytes, write_file, write_json};
@@ -103,18 +103,8 @@ pub struct SimArgs {
 
 #[derive(Args)]
 pub struct SweepArgs {
-    /// The parameter to vary (mass_kg is the total mass; the curb mass takes the change).
-    #[arg(long, value_enum)]
-    param: Param,
-    /// First value.
-    #[arg(long, allow_negative_numbers = true)]
-    from: f64,
-    /// Last value.
-    #[arg(long, allow_negative_numbers = true)]
-    to: f64,
-    /// Number of values, evenly spaced (ends included).
-    #[arg(long, default_value_t = 5)]
-    steps: usize,
+    #[command(flatten)]
+    range: SweepRange,
     /// Cycle (repeat for several): bundled name or CSV file.
     #[arg(long = "cycle", required = true, value_name = "CYCLE")]
     cycles: Vec<String>,
@@ -242,9 +232,9 @@ fn run_sweep(a: SweepArgs) -> anyhow::Result<()> {
         a.out.as_deref(),
     )?;
     let v = a.vehicle.load()?;
-    let param = a.param;
+    let param = a.range.param;
     let cycles = load_cycles(&a.cycles)?;
-    let values = param.values(a.from, a.to, a.steps)?;
+    let values = a.range.values()?;
     let rows = crate::term::counted((values.len() * cycles.len()) as u64, "sweep", |done| {
         sweep_counted(&v, param, &values, &cycles, done)
     })?;
@@ -253,12 +243,7 @@ fn run_sweep(a: SweepArgs) -> anyhow::Result<()> {
         write_file(p, |w| Ok(drivecycle_sim::csv::write_sweep(w, name, &rows)?))?;
     }
     if a.json {
-        #[derive(serde::Serialize)]
-        struct Out<'a> {
-            param: &'a str,
-            rows: &'a [drivecycle_sim::SweepRow],
-        }
-        return print_json(&Out {
+        return print_json(&SweepTable {
             param: name,
             rows: &rows,
         });
