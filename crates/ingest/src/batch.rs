@@ -14,16 +14,31 @@ use crate::{
     TraceSink, Track, TrackFix,
 };
 
-/// How to read input files, whatever their format.
+/// How to read input files, whatever their format. With the `clap` feature, `ingest`'s flags
+/// but for the CSV's, which the caller sets.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct ReadOptions {
-    /// Force a format instead of detecting it.
+    /// Read every input as this format instead of detecting it.
+    #[cfg_attr(
+        feature = "clap",
+        arg(
+            id = "input_format",
+            long = "input-format",
+            value_name = "INPUT_FORMAT",
+            value_enum
+        )
+    )]
     pub format: Option<Format>,
     /// CSV column mapping, speed unit and vehicle choice.
+    #[cfg_attr(feature = "clap", arg(skip))]
     pub csv: CsvOptions,
-    /// MCAP topic or ULog topic name to read (default: chosen automatically).
+    /// MCAP or ULog topic to read (default: the best GPS topic).
+    #[cfg_attr(feature = "clap", arg(long))]
     pub topic: Option<String>,
-    /// ULog instance (`multi_id`) to read (default: chosen automatically).
+    /// ULog instance (multi_id) to read.
+    // Default: chosen automatically.
+    #[cfg_attr(feature = "clap", arg(long))]
     pub multi_id: Option<u8>,
 }
 

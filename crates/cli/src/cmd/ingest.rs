@@ -4,9 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand};
-use drivecycle_ingest::{
-    CleanOptions, ColumnMap, Format, ReadOptions, SpeedUnit, TracePoint, TraceSink,
-};
+use drivecycle_ingest::{CleanOptions, ColumnMap, ReadOptions, SpeedUnit, TracePoint, TraceSink};
 use drivecycle_pipeline::ingest_job::{
     FileBytes, IngestJob, IngestOptions, Outputs, Summary, TraceBody, TraceFiles, TraceFormat,
 };
@@ -35,9 +33,6 @@ pub struct IngestArgs {
     /// Output format (default: parquet when OUT ends in `.parquet`, else csv).
     #[arg(long, value_enum)]
     format: Option<TraceFormat>,
-    /// Read every input as this format instead of detecting it.
-    #[arg(long, value_enum)]
-    input_format: Option<Format>,
     /// Resampling step, seconds.
     #[arg(
         long,
@@ -51,12 +46,8 @@ pub struct IngestArgs {
     no_resample: bool,
     #[command(flatten)]
     clean: CleanOptions,
-    /// MCAP or ULog topic to read (default: the best GPS topic).
-    #[arg(long)]
-    topic: Option<String>,
-    /// ULog instance (multi_id) to read.
-    #[arg(long)]
-    multi_id: Option<u8>,
+    #[command(flatten)]
+    read: ReadOptions,
     /// CSV: keep only this vehicle id (default: one trace per vehicle).
     #[arg(long)]
     vehicle: Option<String>,
@@ -87,12 +78,7 @@ impl Commands {
 
 impl IngestArgs {
     fn options(&self) -> anyhow::Result<(ReadOptions, CleanOptions)> {
-        let mut read = ReadOptions {
-            format: self.input_format,
-            topic: self.topic.clone(),
-            multi_id: self.multi_id,
-            ..ReadOptions::default()
-        };
+        let mut read = self.read.clone();
         read.csv.vehicle = self.vehicle.clone();
         for c in &self.columns {
             read.csv.columns.push(c.parse::<ColumnMap>()?);
