@@ -19,6 +19,26 @@ pub fn json_bytes(value: &impl Serialize) -> anyhow::Result<Vec<u8>> {
     Ok(out)
 }
 
+/// The form of a cycle file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum CycleFormat {
+    /// drivecycle's trace CSV, or MCAP (Foxglove) for `.mcap`.
+    Csv,
+    /// NREL FASTSim 3's cycle CSV, or its JSON for `.json`.
+    Fastsim,
+}
+
+impl CycleFormat {
+    /// The bytes of `c` in this form for the file `path`.
+    pub fn file(self, path: &Path, c: &Cycle) -> anyhow::Result<Vec<u8>> {
+        match self {
+            CycleFormat::Csv => cycle_file(path, c),
+            CycleFormat::Fastsim => fastsim_cycle_file(path, c),
+        }
+    }
+}
+
 /// A cycle: MCAP (Foxglove) for `.mcap`, else the trace CSV (`time_s,speed_kmh[,grade_pct]`).
 pub fn cycle_file(path: &Path, c: &Cycle) -> anyhow::Result<Vec<u8>> {
     if has_ext(path, "mcap") {

@@ -215,10 +215,7 @@ impl Job {
                 anyhow::bail!("holdout_pct must be between 0 and 100 %, not {p}");
             }
         }
-        let vehicle_file = match vehicle {
-            Some(p) => Vehicle::from_path(p)?,
-            None => Vehicle::default_study(),
-        };
+        let vehicle_file = Vehicle::from_path_or_study(vehicle)?;
         let demo = logs.is_empty();
         let inputs: Vec<PathBuf> = if demo {
             let fleet = demo_path().with_context(|| {

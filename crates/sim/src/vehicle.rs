@@ -651,6 +651,11 @@ impl Vehicle {
         Ok(v)
     }
 
+    /// The vehicle file at `path` ([`Vehicle::from_path`]), or the study's vehicle without one.
+    pub fn from_path_or_study(path: Option<&Path>) -> Result<Self, SimError> {
+        path.map_or_else(|| Ok(Vehicle::default_study()), Vehicle::from_path)
+    }
+
     /// Reads, parses and validates a vehicle file. A motor efficiency map's path is taken
     /// relative to the file's directory.
     pub fn from_path(path: &Path) -> Result<Self, SimError> {

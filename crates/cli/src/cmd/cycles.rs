@@ -2,8 +2,8 @@
 
 use std::path::Path;
 
-use clap::{Args, Subcommand, ValueEnum};
-use drivecycle_pipeline::encode;
+use clap::{Args, Subcommand};
+use drivecycle_pipeline::encode::CycleFormat;
 
 #[derive(Subcommand)]
 pub enum Commands {
@@ -25,14 +25,8 @@ pub struct CyclesArgs {
     /// With `--export`: `csv` (drivecycle's `time_s,speed_kmh[,grade_pct]`) or `fastsim`
     /// (NREL FASTSim 3's cycle CSV, `time_seconds,speed_meters_per_second,grade`; its JSON form,
     /// with `init_elev_meters`, when the output ends in `.json`).
-    #[arg(long, value_enum, default_value_t = Format::Csv, requires = "export")]
-    format: Format,
-}
-
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum Format {
-    Csv,
-    Fastsim,
+    #[arg(long, value_enum, default_value_t = CycleFormat::Csv, requires = "export")]
+    format: CycleFormat,
 }
 
 impl Commands {
@@ -42,11 +36,7 @@ impl Commands {
             crate::output::guard([Path::new(&name)], a.output.as_deref())?;
             let c = drivecycle_cycle::Cycle::load(&name)?;
             let to = a.output.as_deref().unwrap_or(Path::new("-"));
-            let bytes = match a.format {
-                Format::Csv => encode::cycle_file(to, &c)?,
-                Format::Fastsim => encode::fastsim_cycle_file(to, &c)?,
-            };
-            return crate::output::write_bytes(to, &bytes);
+            return crate::output::write_bytes(to, &a.format.file(to, &c)?);
         }
         let rows = drivecycle_pipeline::commands::bundled_cycles()?;
         if a.json {

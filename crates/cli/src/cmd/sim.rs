@@ -41,10 +41,7 @@ impl VehicleOpt {
     }
 
     fn load(&self) -> anyhow::Result<Vehicle> {
-        match &self.vehicle {
-            Some(p) => Ok(Vehicle::from_path(p)?),
-            None => Ok(Vehicle::default_study()),
-        }
+        Ok(Vehicle::from_path_or_study(self.path())?)
     }
 }
 
