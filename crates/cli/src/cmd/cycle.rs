@@ -71,12 +71,6 @@ struct WeightArgs {
     weights: Vec<String>,
 }
 
-impl WeightArgs {
-    fn weights(&self) -> anyhow::Result<Weights> {
-        Ok(Weights::with_settings(&self.weights)?)
-    }
-}
-
 #[derive(Args)]
 pub struct StatsArgs {
     /// Cycles or traces: bundled names or CSV files (`time_s,speed_kmh`, other columns ignored;
@@ -244,7 +238,7 @@ fn run_build(a: BuildArgs) -> anyhow::Result<()> {
     let opts = BuildOptions {
         stats,
         grouping: a.groups.grouping(),
-        weights: a.weights.weights()?,
+        weights: Weights::with_settings(&a.weights.weights)?,
         offered,
         external,
         ..a.build
@@ -274,7 +268,7 @@ fn run_build(a: BuildArgs) -> anyhow::Result<()> {
 
 fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
     let o = checked(a.stats)?;
-    let weights = a.weights.weights()?;
+    let weights = Weights::with_settings(&a.weights.weights)?;
     let r = commands::compare(&a.cycles, &a.population, &o, &weights, &mut Notes)?;
     if a.json {
         return crate::output::print_json(&r);
