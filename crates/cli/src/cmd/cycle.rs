@@ -276,3 +276,43 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
     crate::term::print(&text::compare(&r, &weights))?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+    use drivecycle_cycle::{BuildOptions, StatsOptions};
+
+    #[derive(Parser)]
+    struct Line {
+        #[command(subcommand)]
+        command: super::Commands,
+    }
+
+    /// The flags' defaults are the library's (`BuildOptions::default()`, whose statistics,
+    /// grouping and weights the command sets from flags of its own).
+    #[test]
+    fn unset_flags_are_the_library_defaults() {
+        let Ok(Line {
+            command: super::Commands::Build(a),
+        }) = Line::try_parse_from(["drivecycle", "build", "t.csv", "-o", "c.csv"])
+        else {
+            panic!("build parses");
+        };
+        let (b, d) = (&a.build, BuildOptions::default());
+        assert_eq!(a.stats, StatsOptions::default());
+        assert_eq!(b.stats, d.stats);
+        assert_eq!(b.duration_s, d.duration_s);
+        assert_eq!(b.gates, d.gates);
+        assert_eq!(b.tolerance, d.tolerance);
+        assert_eq!(b.candidates, d.candidates);
+        assert_eq!(b.seed, d.seed);
+        assert_eq!(b.top, d.top);
+        assert_eq!(b.method, d.method);
+        assert_eq!(b.evaluations, d.evaluations);
+        assert_eq!(b.starts, d.starts);
+        assert_eq!(b.clusters, d.clusters);
+        assert_eq!(b.snippets, d.snippets);
+        assert_eq!(b.markov, d.markov);
+        assert_eq!(b.rerank, d.rerank);
+    }
+}

@@ -229,3 +229,24 @@ fn run(a: RunArgs) -> anyhow::Result<()> {
     crate::term::print(&text::run(&a.output, &done, &info, charts, seconds))?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+    use drivecycle_pipeline::RunOptions;
+
+    #[derive(Parser)]
+    struct Line {
+        #[command(subcommand)]
+        command: super::Commands,
+    }
+
+    /// The flags' defaults are the library's (`RunOptions::default()`).
+    #[test]
+    fn unset_flags_are_the_library_defaults() {
+        let Line {
+            command: super::Commands::Run(a),
+        } = Line::try_parse_from(["drivecycle", "run"]).unwrap();
+        assert_eq!(a.options, RunOptions::default());
+    }
+}
