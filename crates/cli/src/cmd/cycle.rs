@@ -279,24 +279,16 @@ fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use clap::Parser;
     use drivecycle_cycle::{BuildOptions, StatsOptions};
-
-    #[derive(Parser)]
-    struct Line {
-        #[command(subcommand)]
-        command: super::Commands,
-    }
 
     /// The flags' defaults are the library's (`BuildOptions::default()`, whose statistics,
     /// grouping and weights the command sets from flags of its own).
     #[test]
     fn unset_flags_are_the_library_defaults() {
-        let Ok(Line {
-            command: super::Commands::Build(a),
-        }) = Line::try_parse_from(["drivecycle", "build", "t.csv", "-o", "c.csv"])
+        let super::Commands::Build(a) =
+            super::super::parse(&["d", "build", "t.csv", "-o", "c.csv"])
         else {
-            panic!("build parses");
+            panic!("not build");
         };
         let (b, d) = (&a.build, BuildOptions::default());
         assert_eq!(a.stats, StatsOptions::default());

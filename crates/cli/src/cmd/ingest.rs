@@ -231,27 +231,17 @@ impl TraceSink for Spooled {
 
 #[cfg(test)]
 mod tests {
-    use clap::Parser;
     use drivecycle_ingest::{CleanOptions, ReadOptions};
-
-    #[derive(Parser)]
-    struct Line {
-        #[command(subcommand)]
-        command: super::Commands,
-    }
 
     /// The flags' defaults are the library's (written once, as `CleanOptions::default()`; the
     /// km/h flag's default, 252, is its 70 m/s).
     #[test]
     fn unset_flags_are_the_library_defaults() {
-        let Line {
-            command: super::Commands::Ingest(a),
-        } = Line::try_parse_from(["drivecycle", "ingest", "in.csv", "-o", "out.csv"]).unwrap();
+        let super::Commands::Ingest(a) = super::super::parse(&["d", "ingest", "i", "-o", "o"]);
         assert_eq!(a.clean, CleanOptions::default());
         assert_eq!(a.read, ReadOptions::default());
-        let Line {
-            command: super::Commands::Ingest(a),
-        } = Line::try_parse_from(["d", "ingest", "i", "-o", "o", "--max-speed-kmh", "90"]).unwrap();
+        let super::Commands::Ingest(a) =
+            super::super::parse(&["d", "ingest", "i", "-o", "o", "--max-speed-kmh", "90"]);
         assert!((a.clean.max_speed_mps - 25.0).abs() < 1e-12);
     }
 }

@@ -232,21 +232,12 @@ fn run(a: RunArgs) -> anyhow::Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use clap::Parser;
     use drivecycle_pipeline::RunOptions;
-
-    #[derive(Parser)]
-    struct Line {
-        #[command(subcommand)]
-        command: super::Commands,
-    }
 
     /// The flags' defaults are the library's (`RunOptions::default()`).
     #[test]
     fn unset_flags_are_the_library_defaults() {
-        let Line {
-            command: super::Commands::Run(a),
-        } = Line::try_parse_from(["drivecycle", "run"]).unwrap();
+        let super::Commands::Run(a) = super::super::parse(&["drivecycle", "run"]);
         assert_eq!(a.options, RunOptions::default());
     }
 }
