@@ -133,6 +133,21 @@ fn build_explains_degenerate_populations_and_writes_nothing() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("never moves"));
 }
 
+/// A folder named where trace files go is refused with what to name instead, said once (the
+/// error ends with its cause's text, which the chain would repeat).
+#[test]
+fn a_folder_of_traces_is_refused_with_what_to_name() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().display().to_string();
+    let out = d.path().join("out.csv").display().to_string();
+    let o = run(&["build", &dir, "-o", &out]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    let says =
+        format!("{dir}: a folder, not a trace file: name the trace files in it ({dir}/*.csv)");
+    assert_eq!(err, format!("error: loading {dir}\n  caused by: {says}\n"));
+}
+
 #[test]
 fn compare_scores_a_cycle_against_itself_zero() {
     let v = json(&[

@@ -37,8 +37,14 @@ pub fn code(result: anyhow::Result<()>) -> ExitCode {
         return ExitCode::from(OK);
     }
     eprintln!("error: {e}");
+    let mut said = e.to_string();
     for cause in e.chain().skip(1) {
-        eprintln!("  caused by: {cause}");
+        let c = cause.to_string();
+        // Errors like `path: what the OS said` end with their source's text: say it once.
+        if !said.ends_with(&c) {
+            eprintln!("  caused by: {c}");
+        }
+        said = c;
     }
     if e.downcast_ref::<Partial>().is_some() {
         ExitCode::from(PARTIAL)

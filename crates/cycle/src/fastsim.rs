@@ -206,6 +206,19 @@ pub(crate) fn read_path_if_fastsim(path: &Path) -> Result<Option<Cycle>, CycleEr
     {
         return Ok(None);
     }
+    // A folder opens on Unix and fails at the first read ("line 1: Is a directory").
+    if path.is_dir() {
+        return Err(CycleError::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::new(
+                std::io::ErrorKind::IsADirectory,
+                format!(
+                    "a folder, not a trace file: name the trace files in it ({})",
+                    path.join("*.csv").display()
+                ),
+            ),
+        });
+    }
     let f = std::fs::File::open(path).map_err(|source| CycleError::Io {
         path: path.to_path_buf(),
         source,
@@ -258,6 +271,27 @@ pub fn write_fastsim_json(c: &Cycle, mut w: impl Write) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A folder named as a trace says so, and what to name instead.
+    #[test]
+    fn a_folder_is_not_read_as_a_trace() {
+        let dir = std::env::temp_dir().join(format!("drivecycle-folder-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let name = dir.display().to_string();
+        for e in [
+            Cycle::load(&name).unwrap_err(),
+            Cycle::load_segments(&name).unwrap_err(),
+        ] {
+            let m = e.to_string();
+            assert_eq!(
+                m,
+                format!(
+                    "{name}: a folder, not a trace file: name the trace files in it ({name}/*.csv)"
+                )
+            );
+        }
+        std::fs::remove_dir(&dir).unwrap();
+    }
 
     #[test]
     fn headers_are_told_apart() {
