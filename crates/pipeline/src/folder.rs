@@ -117,8 +117,7 @@ fn file(path: &str, bytes: Vec<u8>) -> OutFile {
 
 /// Pretty JSON with a final newline.
 pub fn json(path: &str, v: &impl Serialize) -> anyhow::Result<OutFile> {
-    let mut bytes = serde_json::to_vec_pretty(v).with_context(|| format!("writing {path}"))?;
-    bytes.push(b'\n');
+    let bytes = crate::encode::json_bytes(v).with_context(|| format!("writing {path}"))?;
     Ok(file(path, bytes))
 }
 

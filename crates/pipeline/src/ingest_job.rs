@@ -489,9 +489,8 @@ impl IngestJob {
                     clean: &c.report,
                     privacy: c.privacy.as_ref(),
                 };
-                let mut bytes = serde_json::to_vec_pretty(&full)
+                let bytes = crate::encode::json_bytes(&full)
                     .with_context(|| format!("writing {}", path.display()))?;
-                bytes.push(b'\n');
                 Some(FileBytes { path, bytes })
             }
             None => None,
