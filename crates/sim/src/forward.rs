@@ -976,6 +976,55 @@ impl Acc {
     }
 }
 
+/// What one (sub-)step of the loop reads and moves: the powertrain, the sums, the speed.
+struct Sub<'a> {
+    pt: &'a mut Powertrain,
+    acc: &'a mut Acc,
+    speed: &'a mut f64,
+    shifts: &'a mut u32,
+    /// The sample stands still on level or rising ground (see [`Powertrain::idle_step`]).
+    at_rest: bool,
+    grade: f64,
+    idle_loss_w: f64,
+    reported: &'a Reported,
+}
+
+impl Sub<'_> {
+    /// One step of `h_dt` towards `goal`, ending at `end_s`: the step, its sums, the driver's
+    /// state. Returns the step and the motor speed it ends at, rad/s.
+    #[inline(always)]
+    fn step<const EXT: bool>(&mut self, goal: f64, h_dt: f64, end_s: f64) -> (StepOut, f64) {
+        let (pt, speed) = (&mut *self.pt, *self.speed);
+        if EXT && pt.shift(speed) {
+            *self.shifts += 1;
+        }
+        let s = if self.at_rest {
+            pt.idle_step::<EXT>(h_dt, self.idle_loss_w)
+        } else {
+            pt.step::<EXT>(speed, goal, h_dt, self.grade)
+        };
+        let w_end = pt.dl.motor_speed_radps(s.a.v_next);
+        self.acc.add::<EXT>(
+            &s,
+            !self.at_rest,
+            h_dt,
+            w_end,
+            &pt.motor,
+            pt.aux_w,
+            self.reported,
+            pt.inertial_mass_kg,
+            speed,
+            pt.battery.temperature_c,
+        );
+        if self.acc.depleted.is_none() && pt.battery.soc_pct <= pt.battery.soc_min_pct {
+            self.acc.depleted = Some(end_s);
+        }
+        pt.driver.update(goal - s.a.v_next, h_dt, s.saturated);
+        *self.speed = s.a.v_next;
+        (s, w_end)
+    }
+}
+
 /// Sub-steps for a sample of `dt` under `max_step_s` (0: none). A sample spent standing still
 /// on level or rising ground is one step: nothing in it changes with the step. With
 /// `power_step_w` > 0 a sample is split only as far as it takes for the wheel power the cycle
@@ -1040,14 +1089,16 @@ fn run(
         // FASTSim's motor replaces the polynomial too (its battery hooks work in either loop).
         || v.fastsim.is_some()
         || (v.gearbox.shift != ShiftStrategy::Fixed && opts.gear.is_none());
-    if ext {
-        run_in::<true>(v, cycle, opts, sink)
-    } else {
-        run_in::<false>(v, cycle, opts, sink)
+    // Sub-steps only with a solver step: at one step a sample, the loop has no sub-step code.
+    match (ext, v.solver.max_step_s > 0.0) {
+        (true, true) => run_in::<true, true>(v, cycle, opts, sink),
+        (true, false) => run_in::<true, false>(v, cycle, opts, sink),
+        (false, true) => run_in::<false, true>(v, cycle, opts, sink),
+        (false, false) => run_in::<false, false>(v, cycle, opts, sink),
     }
 }
 
-fn run_in<const EXT: bool>(
+fn run_in<const EXT: bool, const SUB: bool>(
     v: &Vehicle,
     cycle: &Cycle,
     opts: &SimOptions,
@@ -1187,80 +1238,60 @@ fn run_in<const EXT: bool>(
         } else {
             (0.0, power_step_w)
         };
-        let m = substeps(max_step_s, step_w, dt, at_rest, p_change_w);
-        // One step a sample is the common case: no division for it.
-        let h_dt = if m == 1 { dt } else { dt / m as f64 };
-        // A counted `loop` rather than a range: the range's iterator cost more than the step.
-        let mut j = 0;
-        loop {
-            j += 1;
-            let sub_goal = if j == m {
-                goal
-            } else {
-                from + (goal - from) * (j as f64 / m as f64)
-            };
-            if EXT && pt.shift(speed) {
-                shifts += 1;
+        let m = if SUB {
+            substeps(max_step_s, step_w, dt, at_rest, p_change_w)
+        } else {
+            1
+        };
+        let mut sub = Sub {
+            pt: &mut pt,
+            acc: &mut acc,
+            speed: &mut speed,
+            shifts: &mut shifts,
+            at_rest,
+            grade,
+            idle_loss_w,
+            reported: &reported,
+        };
+        // One step a sample is the common case: a path of its own, with no sub-step counter,
+        // interpolation or division (7 % of a study run's instructions went on them).
+        let (s, w_end) = if m == 1 {
+            sub.step::<EXT>(goal, dt, t[k + 1])
+        } else {
+            let h_dt = dt / m as f64;
+            for j in 1..m {
+                let sub_goal = from + (goal - from) * (j as f64 / m as f64);
+                sub.step::<EXT>(sub_goal, h_dt, t[k] + h_dt * j as f64);
             }
-            let s = if at_rest {
-                pt.idle_step::<EXT>(h_dt, idle_loss_w)
-            } else {
-                pt.step::<EXT>(speed, sub_goal, h_dt, grade)
-            };
-            let w_end = pt.dl.motor_speed_radps(s.a.v_next);
-            acc.add::<EXT>(
-                &s,
-                !at_rest,
-                h_dt,
-                w_end,
-                &pt.motor,
-                pt.aux_w,
-                &reported,
-                pt.inertial_mass_kg,
-                speed,
-                pt.battery.temperature_c,
-            );
-            if acc.depleted.is_none() && pt.battery.soc_pct <= pt.battery.soc_min_pct {
-                acc.depleted = Some(if j == m {
-                    t[k + 1]
-                } else {
-                    t[k] + h_dt * j as f64
-                });
-            }
-            pt.driver.update(sub_goal - s.a.v_next, h_dt, s.saturated);
-            speed = s.a.v_next;
-            if j < m {
-                continue;
-            }
+            sub.step::<EXT>(goal, h_dt, t[k + 1])
+        };
 
-            // The sample's record: its end state and its last (sub-)step's values.
-            let err = goal - speed;
-            raise(&mut acc.max_err, err.abs());
-            acc.sq_err += err * err;
-            if err.abs() > err_limit {
-                acc.t_out += dt;
-            }
-            sink(Step {
-                time_s: t[k + 1],
-                target_speed_kmh: goal * KMH_PER_MPS,
-                speed_kmh: speed * KMH_PER_MPS,
-                gear: pt.gear,
-                motor_speed_rpm: w_end / RADPS_PER_RPM,
-                torque_nm: s.a.torque_nm,
-                motor_power_kw: s.p_mech / 1000.0,
-                motor_loss_kw: s.loss / 1000.0,
-                battery_power_kw: s.b.terminal_w / 1000.0,
-                current_a: s.b.current_a,
-                terminal_voltage_v: s.b.voltage_v,
-                soc_pct: pt.battery.soc_pct,
-                energy_out_kwh: acc.e.battery_out_kwh / J_PER_KWH,
-                energy_regen_kwh: acc.e.regen_kwh / J_PER_KWH,
-                energy_in_kwh: acc.e.battery_in_kwh / J_PER_KWH,
-                open_circuit_voltage_v: pt.battery.voc_v,
-                cell_temperature_c: pt.battery.temperature_c,
-            });
-            break;
+        // The sample's record: its end state and its last (sub-)step's values.
+        let err = goal - speed;
+        raise(&mut acc.max_err, err.abs());
+        acc.sq_err += err * err;
+        if err.abs() > err_limit {
+            acc.t_out += dt;
         }
+        sink(Step {
+            time_s: t[k + 1],
+            target_speed_kmh: goal * KMH_PER_MPS,
+            speed_kmh: speed * KMH_PER_MPS,
+            gear: pt.gear,
+            motor_speed_rpm: w_end / RADPS_PER_RPM,
+            torque_nm: s.a.torque_nm,
+            motor_power_kw: s.p_mech / 1000.0,
+            motor_loss_kw: s.loss / 1000.0,
+            battery_power_kw: s.b.terminal_w / 1000.0,
+            current_a: s.b.current_a,
+            terminal_voltage_v: s.b.voltage_v,
+            soc_pct: pt.battery.soc_pct,
+            energy_out_kwh: acc.e.battery_out_kwh / J_PER_KWH,
+            energy_regen_kwh: acc.e.regen_kwh / J_PER_KWH,
+            energy_in_kwh: acc.e.battery_in_kwh / J_PER_KWH,
+            open_circuit_voltage_v: pt.battery.voc_v,
+            cell_temperature_c: pt.battery.temperature_c,
+        });
     }
 
     let mut e = acc.e;
