@@ -620,7 +620,9 @@ impl Battery {
 
     /// Delivers terminal power `p_w` (negative charges) for `dt_s` and updates the state of
     /// charge, clamped to the window. The temperature moves with [`Battery::heat`].
-    #[inline]
+    // Always inlined: returned through memory, its fields were stored one by one and loaded
+    // two at a time by the step loop, a load that waits for both stores (store forwarding).
+    #[inline(always)]
     pub fn step(&mut self, p_w: f64, dt_s: f64) -> BatteryStep {
         if let Some(c) = &self.chem {
             // State of charge is chemical energy over the energy capacity (V_OC × A·s).

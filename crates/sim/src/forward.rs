@@ -856,6 +856,19 @@ impl Acc {
         }
     }
 
+    /// The lowest terminal voltage and the extremes of terminal power of a pack with a constant
+    /// V_OC and R (no optional model acts, `EXT` false): V_OC − R·I falls and (V_OC − R·I)·I
+    /// rises with the current up to the matched load, which the current never passes, so both
+    /// take their extremes at the current's.
+    fn battery_extremes(&mut self, b: &Battery) {
+        let at = |i: f64| {
+            let v = b.voc_v - b.r_ohm * i;
+            (v, v * i)
+        };
+        (self.min_v, self.max_pt) = at(self.max_i);
+        self.min_pt = at(self.min_i).1;
+    }
+
     /// Adds one step of `dt` (totals in J until the end).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
@@ -866,7 +879,6 @@ impl Acc {
         dt: f64,
         w_end: f64,
         motor: &Motor,
-        aux_w: f64,
         lim: &Reported,
         m_i: f64,
         v_start: f64,
@@ -878,7 +890,6 @@ impl Acc {
         e.battery_in_kwh += (-b.terminal_w).max(0.0) * dt;
         e.battery_loss_kwh += b.loss_w * dt;
         e.motor_loss_kwh += s.loss * dt;
-        e.aux_kwh += aux_w * dt;
         if s.p_term != s.p_demand {
             // Zero in all but the steps the battery cut.
             add_seldom(&mut e.unserved_kwh, (s.p_demand - s.p_term) * dt);
@@ -902,9 +913,13 @@ impl Acc {
                 add_seldom(&mut self.over_p_chg_s, dt);
             }
         }
-        lower(&mut self.min_v, b.voltage_v);
-        raise(&mut self.max_pt, b.terminal_w);
-        lower(&mut self.min_pt, b.terminal_w);
+        if EXT {
+            // Without the optional models the pack's voltage and power are functions of its
+            // current, found from the current's extremes at the end (`Acc::battery_extremes`).
+            lower(&mut self.min_v, b.voltage_v);
+            raise(&mut self.max_pt, b.terminal_w);
+            lower(&mut self.min_pt, b.terminal_w);
+        }
         raise(&mut self.max_loss, s.loss);
         lower(&mut self.min_loss, s.loss);
         if s.a.battery_limited || s.p_term != s.p_demand {
@@ -940,7 +955,10 @@ impl Acc {
                 .max(0.0);
             e.regen_kwh += regen_w * dt;
         }
-        self.kinetic_j += 0.5 * m_i * (a.v_next * a.v_next - v_start * v_start);
+        if EXT {
+            // A shift changes the inertial mass; in one gear the sum telescopes (`run_in`).
+            self.kinetic_j += 0.5 * m_i * (a.v_next * a.v_next - v_start * v_start);
+        }
         e.traction_kwh += s.p_wheel.max(0.0) * dt;
         e.wheel_regen_kwh += (-s.p_wheel).max(0.0) * dt;
         e.driveline_loss_kwh += (s.p_mech - s.p_wheel) * dt;
@@ -1010,7 +1028,6 @@ impl Sub<'_> {
             h_dt,
             w_end,
             &pt.motor,
-            pt.aux_w,
             self.reported,
             pt.inertial_mass_kg,
             speed,
@@ -1294,6 +1311,12 @@ fn run_in<const EXT: bool, const SUB: bool>(
         });
     }
 
+    if !EXT {
+        // One gear: the kinetic energy's changes add up to the change over the run.
+        acc.kinetic_j = 0.5 * pt.inertial_mass_kg * (speed * speed - target[0] * target[0]);
+        acc.battery_extremes(&pt.battery);
+    }
+    acc.e.aux_kwh = pt.aux_w * (t[n - 1] - t[0]);
     let mut e = acc.e;
     e.kinetic_change_kwh = acc.kinetic_j;
     for x in [

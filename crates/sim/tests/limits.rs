@@ -340,3 +340,45 @@ fn the_time_over_each_reported_limit_is_the_time_of_the_steps_over_it() {
         assert!((w - g).abs() < 1e-9, "{want:?} against {got:?}");
     }
 }
+
+#[test]
+fn the_battery_extremes_of_a_run_are_those_of_its_steps() {
+    // The study vehicle's loop finds the lowest terminal voltage and the terminal power peaks
+    // from the current's extremes (its V_OC and R are constant); with an open-circuit voltage
+    // curve they are kept step by step. Either way they are the extremes of the recorded steps
+    // (one step a sample; the first record is the start, at V_OC and no power).
+    let mut curve = study(LimitMode::Report);
+    curve.battery.ocv = Some(drivecycle_sim::Ocv {
+        curve: Some(drivecycle_sim::OcvCurve::Lifepo4),
+        soc_pct: None,
+        voltage_v: None,
+    });
+    for v in [study(LimitMode::Report), curve] {
+        for name in ["udds", "hwfet", "us06", "kathmandu"] {
+            let opts = SimOptions {
+                regen_share: Some(0.8),
+                record_steps: true,
+                ..SimOptions::default()
+            };
+            let r = simulate(&v, &cycle(name), &opts).unwrap();
+            let (s, steps) = (&r.summary, &r.steps);
+            let fold = |f: &dyn Fn(&drivecycle_sim::Step) -> f64| {
+                steps.iter().map(f).fold(f64::NEG_INFINITY, f64::max)
+            };
+            let want = [
+                -fold(&|st| -st.terminal_voltage_v),
+                fold(&|st| st.battery_power_kw),
+                fold(&|st| -st.battery_power_kw),
+            ];
+            let got = [
+                s.min_terminal_voltage_v,
+                s.peak_battery_power_kw,
+                s.peak_battery_charge_power_kw,
+            ];
+            assert!(want[1] > 20.0 && want[2] > 5.0, "{name}: {want:?}");
+            for (w, g) in want.iter().zip(&got) {
+                assert!((w - g).abs() < 1e-9, "{name}: {want:?} against {got:?}");
+            }
+        }
+    }
+}
