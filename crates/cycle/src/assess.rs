@@ -108,6 +108,27 @@ impl Weights {
     }
 }
 
+/// Weights as `NAME=W` settings, the form a command line gives ([`Weights::with_settings`]).
+/// With the `clap` feature, `build`'s and `compare`'s `--weight`.
+#[derive(Debug, Clone, Default, PartialEq)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
+pub struct WeightSettings {
+    /// Weight of a target parameter, NAME=W (repeatable; 0 drops it). Names: avg_speed,
+    /// avg_running_speed, avg_accel, avg_decel, idle_pct, accel_pct, decel_pct, cruise_pct,
+    /// creep_pct, rpa (EU RDE), rpa_forward, pke, rms_accel, stops_per_km, max_speed, max_accel,
+    /// max_decel, safd, kinetic_intensity, vsp.
+    // Every `Param::name`: the test below checks that none is missing.
+    #[cfg_attr(feature = "clap", arg(long = "weight", value_name = "NAME=W"))]
+    pub weights: Vec<String>,
+}
+
+impl WeightSettings {
+    /// The default weights with each setting applied, in order.
+    pub fn weights(&self) -> Result<Weights, CycleError> {
+        Weights::with_settings(&self.weights)
+    }
+}
+
 impl Serialize for Weights {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeMap;
@@ -218,6 +239,36 @@ mod tests {
         assert_eq!(deviation_pct(-0.55, -0.5), -10.000000000000009);
         assert_eq!(deviation_pct(0.0, 0.0), 0.0);
         assert_eq!(deviation_pct(3.0, 0.0), 100.0);
+    }
+
+    #[test]
+    fn weight_settings_apply_in_order_over_the_defaults() {
+        let s = WeightSettings {
+            weights: vec!["pke=0".into(), "vsp=2".into(), "vsp=3".into()],
+        };
+        let w = s.weights().unwrap();
+        assert_eq!((w.get(Param::Pke), w.get(Param::Vsp)), (0.0, 3.0));
+        assert_eq!(w.get(Param::AvgSpeed), 1.0);
+        assert_eq!(
+            WeightSettings::default().weights().unwrap(),
+            Weights::default()
+        );
+    }
+
+    /// `--weight`'s help names every parameter a weight can be set on.
+    #[cfg(feature = "clap")]
+    #[test]
+    fn weight_help_lists_every_name() {
+        use clap::Args;
+        let cmd = WeightSettings::augment_args(clap::Command::new("t"));
+        let arg = cmd
+            .get_arguments()
+            .find(|a| a.get_id() == "weights")
+            .unwrap();
+        let help = arg.get_help().unwrap().to_string();
+        for p in Param::ALL {
+            assert!(help.contains(p.name()), "{} missing from {help}", p.name());
+        }
     }
 
     #[test]

@@ -21,7 +21,7 @@ pub mod term;
 mod trace;
 pub mod validate;
 
-pub use assess::{assess, deviation_pct, Assessment, ParamRow, Weights};
+pub use assess::{assess, deviation_pct, Assessment, ParamRow, WeightSettings, Weights};
 pub use build::{
     build, build_counted, build_searched, checkpoints, compare, default_target_s, member_partial,
     reduce_partials, search_range, BuildOptions, BuildResult, Checkpoint, Gates, MemberPartial,
@@ -31,7 +31,8 @@ pub use bundled::{bundled, Bundled, BUNDLED};
 pub use error::CycleError;
 pub use markov::{MarkovInfo, MarkovOptions};
 pub use microtrip::{
-    join, split_microtrips, split_population, GroupInfo, Grouping, Groups, MicroTrip,
+    join, split_microtrips, split_population, GroupInfo, Grouping, GroupingKind, GroupingSettings,
+    Groups, MicroTrip,
 };
 pub use resample::resample;
 pub use stats::{

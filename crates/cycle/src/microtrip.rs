@@ -251,6 +251,64 @@ impl Default for Grouping {
     }
 }
 
+/// How [`GroupingSettings`] chooses the edges from a number of groups.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum GroupingKind {
+    /// Bins of equal width over the population's range of average speeds.
+    Fixed,
+    /// Bins with equal numbers of micro-trips.
+    Quantiles,
+}
+
+/// A [`Grouping`] as three flat settings, the form a command line or a settings file gives:
+/// a number of groups and how their edges are chosen, or explicit edges, which win. With the
+/// `clap` feature, `microtrips`' and `build`'s `--groups`, `--grouping` and `--group-edges-kmh`.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
+pub struct GroupingSettings {
+    /// Number of speed groups.
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = GroupingSettings::default().groups))]
+    pub groups: usize,
+    /// How the group edges are chosen.
+    #[cfg_attr(feature = "clap", arg(long, value_enum,
+        default_value_t = GroupingSettings::default().grouping))]
+    pub grouping: GroupingKind,
+    /// Explicit inner group edges of average speed, km/h (e.g. `15,30`); overrides the two above.
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, value_name = "KMH,…", value_delimiter = ',')
+    )]
+    pub group_edges_kmh: Vec<f64>,
+}
+
+impl Default for GroupingSettings {
+    /// [`Grouping::default`]'s three fixed groups.
+    fn default() -> Self {
+        GroupingSettings {
+            groups: 3,
+            grouping: GroupingKind::Fixed,
+            group_edges_kmh: Vec::new(),
+        }
+    }
+}
+
+impl GroupingSettings {
+    /// The grouping the settings describe: the edges when any are given, else `groups` bins.
+    pub fn grouping(&self) -> Grouping {
+        if !self.group_edges_kmh.is_empty() {
+            return Grouping::Edges {
+                edges_kmh: self.group_edges_kmh.clone(),
+            };
+        }
+        let groups = self.groups;
+        match self.grouping {
+            GroupingKind::Fixed => Grouping::Fixed { groups },
+            GroupingKind::Quantiles => Grouping::Quantiles { groups },
+        }
+    }
+}
+
 /// Speed groups: bin edges and per-group totals.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Groups {
@@ -390,6 +448,27 @@ pub fn safd_of(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn grouping_settings_edges_win_over_the_count() {
+        assert_eq!(GroupingSettings::default().grouping(), Grouping::default());
+        let quantiles = GroupingSettings {
+            groups: 4,
+            grouping: GroupingKind::Quantiles,
+            group_edges_kmh: Vec::new(),
+        };
+        assert_eq!(quantiles.grouping(), Grouping::Quantiles { groups: 4 });
+        let edges = GroupingSettings {
+            group_edges_kmh: vec![15.0, 30.0],
+            ..quantiles
+        };
+        assert_eq!(
+            edges.grouping(),
+            Grouping::Edges {
+                edges_kmh: vec![15.0, 30.0]
+            }
+        );
+    }
 
     fn kmh(name: &str, t: &[f64], v: &[f64]) -> Cycle {
         Cycle::new(

@@ -16,13 +16,31 @@ use crate::stats::population_stats;
 use crate::term::TermRow;
 use crate::{Cycle, CycleError};
 
-/// What to validate.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+/// What to validate. With the `clap` feature, `build`'s `--holdout-pct` and `--seeds`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct ValidationOptions {
-    /// Share of the traces held out, %; `None`: no hold-out.
+    /// Also build on the rest after holding out this share of the traces (seeded by --seed)
+    /// and assess that cycle on the held-out ones, %.
+    // `None`: no hold-out.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "PCT"))]
     pub holdout_pct: Option<f64>,
-    /// Seeds to search with (the build's seed and the next ones); below 2: no spread.
+    /// Search with this many seeds (--seed, --seed + 1, …) and report the spread of the score;
+    /// the cycle written stays --seed's.
+    // Below 2: no spread.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "N",
+        default_value_t = ValidationOptions::default().seeds))]
     pub seeds: usize,
+}
+
+impl Default for ValidationOptions {
+    /// No hold-out, and the build's own seed only.
+    fn default() -> Self {
+        ValidationOptions {
+            holdout_pct: None,
+            seeds: 1,
+        }
+    }
 }
 
 /// The validation of a build.

@@ -3,8 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
-use clap::{Args, Subcommand, ValueEnum};
-use drivecycle_cycle::{BuildOptions, Grouping, StatsOptions, Weights};
+use clap::{Args, Subcommand};
+use drivecycle_cycle::validate::ValidationOptions;
+use drivecycle_cycle::{BuildOptions, GroupingSettings, StatsOptions, WeightSettings};
 use drivecycle_pipeline::commands::{self, load_all};
 use drivecycle_pipeline::{encode, text};
 
@@ -20,55 +21,6 @@ pub enum Commands {
     Build(Box<BuildArgs>),
     /// Every statistic of each cycle against a population, with deviations and the score.
     Compare(CompareArgs),
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum GroupingKind {
-    /// Bins of equal width over the population's range of average speeds.
-    Fixed,
-    /// Bins with equal numbers of micro-trips.
-    Quantiles,
-}
-
-#[derive(Args, Clone)]
-struct GroupArgs {
-    /// Number of speed groups.
-    #[arg(long, default_value_t = 3)]
-    groups: usize,
-    /// How the group edges are chosen.
-    #[arg(long, value_enum, default_value_t = GroupingKind::Fixed)]
-    grouping: GroupingKind,
-    /// Explicit inner group edges of average speed, km/h (e.g. `15,30`); overrides the two above.
-    #[arg(long, value_name = "KMH,…", value_delimiter = ',')]
-    group_edges_kmh: Vec<f64>,
-}
-
-impl GroupArgs {
-    fn grouping(&self) -> Grouping {
-        if !self.group_edges_kmh.is_empty() {
-            return Grouping::Edges {
-                edges_kmh: self.group_edges_kmh.clone(),
-            };
-        }
-        match self.grouping {
-            GroupingKind::Fixed => Grouping::Fixed {
-                groups: self.groups,
-            },
-            GroupingKind::Quantiles => Grouping::Quantiles {
-                groups: self.groups,
-            },
-        }
-    }
-}
-
-#[derive(Args, Clone)]
-struct WeightArgs {
-    /// Weight of a target parameter, NAME=W (repeatable; 0 drops it). Names: avg_speed,
-    /// avg_running_speed, avg_accel, avg_decel, idle_pct, accel_pct, decel_pct, cruise_pct,
-    /// creep_pct, rpa (EU RDE), rpa_forward, pke, rms_accel, stops_per_km, max_speed, max_accel,
-    /// max_decel, safd.
-    #[arg(long = "weight", value_name = "NAME=W")]
-    weights: Vec<String>,
 }
 
 #[derive(Args)]
@@ -96,7 +48,7 @@ pub struct MicrotripsArgs {
     #[command(flatten)]
     stats: StatsOptions,
     #[command(flatten)]
-    groups: GroupArgs,
+    groups: GroupingSettings,
     /// Print JSON instead of tables.
     #[arg(long)]
     json: bool,
@@ -129,20 +81,14 @@ pub struct BuildArgs {
     /// Weight of the vehicle's Wh/km deviation in the score (0: reported only).
     #[arg(long, value_name = "W", default_value_t = 1.0, requires = "vehicle")]
     energy_weight: f64,
-    /// Also build on the rest after holding out this share of the traces (seeded by --seed)
-    /// and assess that cycle on the held-out ones, %.
-    #[arg(long, value_name = "PCT")]
-    holdout_pct: Option<f64>,
-    /// Search with this many seeds (--seed, --seed + 1, …) and report the spread of the score;
-    /// the cycle written stays --seed's.
-    #[arg(long, value_name = "N", default_value_t = 1)]
-    seeds: usize,
+    #[command(flatten)]
+    validation: ValidationOptions,
     #[command(flatten)]
     stats: StatsOptions,
     #[command(flatten)]
-    groups: GroupArgs,
+    groups: GroupingSettings,
     #[command(flatten)]
-    weights: WeightArgs,
+    weights: WeightSettings,
     /// Print the whole result as JSON instead of tables (the cycle still goes to --output).
     #[arg(long)]
     json: bool,
@@ -159,7 +105,7 @@ pub struct CompareArgs {
     #[command(flatten)]
     stats: StatsOptions,
     #[command(flatten)]
-    weights: WeightArgs,
+    weights: WeightSettings,
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
@@ -238,19 +184,12 @@ fn run_build(a: BuildArgs) -> anyhow::Result<()> {
     let opts = BuildOptions {
         stats,
         grouping: a.groups.grouping(),
-        weights: Weights::with_settings(&a.weights.weights)?,
+        weights: a.weights.weights()?,
         offered,
         external,
         ..a.build
     };
-    let report = commands::build(
-        population,
-        &opts,
-        &drivecycle_cycle::validate::ValidationOptions {
-            holdout_pct: a.holdout_pct,
-            seeds: a.seeds,
-        },
-    )?;
+    let report = commands::build(population, &opts, &a.validation)?;
     let r = &report.result;
     for w in &r.warnings {
         crate::term::note(&format!("warning: {}", w.message));
@@ -268,7 +207,7 @@ fn run_build(a: BuildArgs) -> anyhow::Result<()> {
 
 fn run_compare(a: CompareArgs) -> anyhow::Result<()> {
     let o = checked(a.stats)?;
-    let weights = Weights::with_settings(&a.weights.weights)?;
+    let weights = a.weights.weights()?;
     let r = commands::compare(&a.cycles, &a.population, &o, &weights, &mut Notes)?;
     if a.json {
         return crate::output::print_json(&r);
@@ -306,5 +245,10 @@ mod tests {
         assert_eq!(b.snippets, d.snippets);
         assert_eq!(b.markov, d.markov);
         assert_eq!(b.rerank, d.rerank);
+        assert_eq!(a.groups, drivecycle_cycle::GroupingSettings::default());
+        assert_eq!(
+            a.validation,
+            drivecycle_cycle::validate::ValidationOptions::default()
+        );
     }
 }
