@@ -29,6 +29,25 @@ pub fn load_all(names: &[String]) -> anyhow::Result<Vec<Cycle>> {
     Ok(out)
 }
 
+/// One cycle to drive a vehicle on. A trace of several segments is refused, not simulated as
+/// one drive: the time between its segments is silence, and which segment (or which joining of
+/// them) a user means is theirs to say.
+pub fn load_cycle(name: &str) -> anyhow::Result<Cycle> {
+    match Cycle::load(name) {
+        Err(e @ drivecycle_cycle::CycleError::Segments { .. }) => Err(anyhow::Error::new(e)
+            .context(format!(
+                "loading cycle `{name}`: simulate one segment at a time \
+                 (`drivecycle ingest --split-segments` writes each as its own file)"
+            ))),
+        r => r.with_context(|| format!("loading cycle `{name}`")),
+    }
+}
+
+/// [`load_cycle`] of each name, in order.
+pub fn load_cycles(names: &[String]) -> anyhow::Result<Vec<Cycle>> {
+    names.iter().map(|c| load_cycle(c)).collect()
+}
+
 /// Summaries of the inputs that carry any (trace files with ingest's quality columns), each
 /// also noted as its one-line form.
 pub fn input_summaries(names: &[String], progress: &mut dyn Progress) -> Vec<InputSummary> {
@@ -273,6 +292,25 @@ mod tests {
                  them)"
             )
         );
+    }
+
+    /// A bundled cycle loads; a trace of two segments is refused with the way to split it,
+    /// while `load_all` takes each segment as its own member.
+    #[test]
+    fn a_cycle_to_drive_is_one_segment() {
+        assert_eq!(load_cycle("udds").unwrap().name, "udds");
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("two.csv");
+        std::fs::write(
+            &p,
+            "time_s,speed_kmh,segment\n0,0,0\n1,10,0\n2,0,0\n100,0,1\n101,20,1\n102,0,1\n",
+        )
+        .unwrap();
+        let name = p.display().to_string();
+        let e = format!("{:#}", load_cycle(&name).unwrap_err());
+        assert!(e.contains("--split-segments"), "{e}");
+        assert_eq!(load_all(&[name]).unwrap().len(), 2);
+        assert!(load_cycles(&["udds".into(), "nonesuch".into()]).is_err());
     }
 
     #[test]

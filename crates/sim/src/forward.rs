@@ -22,14 +22,19 @@ use crate::vehicle::{
 };
 use crate::SimError;
 
-/// Choices for one run that override the vehicle file.
+/// Choices for one run that override the vehicle file. With the `clap` feature, `sim`'s
+/// `--gear` and `--regen-share` (the caller says whether to keep the steps).
 #[derive(Debug, Clone, Default, PartialEq)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct SimOptions {
-    /// Gear to run in instead of `gearbox.selected_gear`.
+    /// Gear to run in (overrides gearbox.selected_gear).
+    #[cfg_attr(feature = "clap", arg(long))]
     pub gear: Option<u8>,
-    /// Regeneration share instead of `brakes.regen_share`.
+    /// Share of braking asked of the motor, 0–1 (overrides brakes.regen_share).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "SHARE"))]
     pub regen_share: Option<f64>,
     /// Keep the per-step records (`SimResult::steps`); off for sweeps.
+    #[cfg_attr(feature = "clap", arg(skip))]
     pub record_steps: bool,
 }
 

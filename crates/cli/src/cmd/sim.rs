@@ -3,9 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
 use clap::{Args, Subcommand};
-use drivecycle_cycle::Cycle;
+use drivecycle_pipeline::commands::{load_cycle, load_cycles};
 use drivecycle_sim::{
     gear_report, simulate, size_battery, sweep_counted, text, ControllerKind, SimOptions,
     SizingRequest, SizingTarget, SweepRange, SweepTable, Vehicle, DEFAULT_VEHICLE_TOML,
@@ -77,12 +76,8 @@ pub struct SimArgs {
     cycle: String,
     #[command(flatten)]
     vehicle: VehicleOpt,
-    /// Gear to run in (overrides gearbox.selected_gear).
-    #[arg(long)]
-    gear: Option<u8>,
-    /// Share of braking asked of the motor, 0–1 (overrides brakes.regen_share).
-    #[arg(long, value_name = "SHARE")]
-    regen_share: Option<f64>,
+    #[command(flatten)]
+    options: SimOptions,
     /// Driver controller (overrides driver.controller; `pi` uses driver.ki_per_m, or 0.5 if 0).
     #[arg(long, value_enum)]
     controller: Option<ControllerKind>,
@@ -127,24 +122,6 @@ pub struct SizeArgs {
     /// Print JSON instead of text.
     #[arg(long)]
     json: bool,
-}
-
-/// One cycle. A trace of several segments is refused, not simulated as one drive: the time
-/// between its segments is silence, and which segment (or which joining of them) a user means
-/// is theirs to say.
-fn load_cycle(name: &str) -> anyhow::Result<Cycle> {
-    match Cycle::load(name) {
-        Err(e @ drivecycle_cycle::CycleError::Segments { .. }) => Err(anyhow::Error::new(e)
-            .context(format!(
-                "loading cycle `{name}`: simulate one segment at a time \
-                 (`drivecycle ingest --split-segments` writes each as its own file)"
-            ))),
-        r => r.with_context(|| format!("loading cycle `{name}`")),
-    }
-}
-
-fn load_cycles(names: &[String]) -> anyhow::Result<Vec<Cycle>> {
-    names.iter().map(|c| load_cycle(c)).collect()
 }
 
 impl Commands {
@@ -196,9 +173,8 @@ fn run_sim(a: SimArgs) -> anyhow::Result<()> {
     }
     let cycle = load_cycle(&a.cycle)?;
     let opts = SimOptions {
-        gear: a.gear,
-        regen_share: a.regen_share,
         record_steps: a.out.is_some(),
+        ..a.options
     };
     let r = simulate(&v, &cycle, &opts)?;
     // Everything is computed before any file is touched, and each file is written whole.
