@@ -129,6 +129,38 @@ pub struct CleanOptions {
     pub distance_true_speed: bool,
 }
 
+/// [`CleanOptions::step_s`] as two settings, the form a command line gives: a step, and a
+/// switch that turns resampling off. With the `clap` feature, `ingest`'s `--step` and
+/// `--no-resample`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
+pub struct ResampleSettings {
+    /// Resampling step, seconds.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "SECONDS",
+        default_value_t = ResampleSettings::default().step, conflicts_with = "no_resample"))]
+    pub step: f64,
+    /// Keep the fixes that survive cleaning as they are: no resampling, no filling.
+    #[cfg_attr(feature = "clap", arg(long))]
+    pub no_resample: bool,
+}
+
+impl Default for ResampleSettings {
+    /// [`CleanOptions::default`]'s 1 s.
+    fn default() -> Self {
+        ResampleSettings {
+            step: 1.0,
+            no_resample: false,
+        }
+    }
+}
+
+impl ResampleSettings {
+    /// The step the settings ask for; `None`: no resampling.
+    pub fn step_s(&self) -> Option<f64> {
+        (!self.no_resample).then_some(self.step)
+    }
+}
+
 /// `--max-speed-kmh`: km/h given, m/s kept.
 #[cfg(feature = "clap")]
 fn kmh_as_mps(s: &str) -> Result<f64, std::num::ParseFloatError> {
@@ -2354,6 +2386,19 @@ fn clean_with(
 mod tests {
     use super::*;
     use drivecycle_trace::segment_distance_m;
+
+    #[test]
+    fn resample_settings_give_the_step_or_none() {
+        let d = ResampleSettings::default();
+        assert_eq!(d.step_s(), CleanOptions::default().step_s);
+        let half = ResampleSettings { step: 0.5, ..d };
+        assert_eq!(half.step_s(), Some(0.5));
+        let off = ResampleSettings {
+            no_resample: true,
+            ..half
+        };
+        assert_eq!(off.step_s(), None);
+    }
 
     /// A fix `x_m` metres east of 45°N 0°E at time `t`, with receiver speed `v`.
     fn fx(t: f64, x_m: f64, v: Option<f64>) -> Fix {

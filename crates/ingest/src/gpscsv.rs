@@ -213,6 +213,40 @@ pub struct CsvOptions {
     pub vehicle: Option<String>,
 }
 
+/// [`CsvOptions`] as text settings, the form a command line gives (`lat=3`, `km/h`), parsed by
+/// [`CsvSettings::options`]. With the `clap` feature, `ingest`'s `--vehicle`, `--col` and
+/// `--speed-unit`.
+#[derive(Debug, Clone, Default, PartialEq)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
+pub struct CsvSettings {
+    /// CSV: keep only this vehicle id (default: one trace per vehicle).
+    #[cfg_attr(feature = "clap", arg(long))]
+    pub vehicle: Option<String>,
+    /// CSV: FIELD=COLUMN (name or 1-based number); fields: time, date, lat, lon, alt, speed,
+    /// course, fix, hdop, eph, sats, vehicle. Repeatable.
+    #[cfg_attr(feature = "clap", arg(long = "col", value_name = "FIELD=COLUMN"))]
+    pub columns: Vec<String>,
+    /// CSV: unit of a speed column whose name does not say (m/s, km/h, mph, knots, cm/s).
+    #[cfg_attr(feature = "clap", arg(long))]
+    pub speed_unit: Option<String>,
+}
+
+impl CsvSettings {
+    /// The options, each column mapping and the unit parsed ([`ColumnMap`]'s and
+    /// [`SpeedUnit`]'s `FromStr`).
+    pub fn options(&self) -> Result<CsvOptions, IngestError> {
+        Ok(CsvOptions {
+            columns: self
+                .columns
+                .iter()
+                .map(|c| c.parse())
+                .collect::<Result<_, _>>()?,
+            speed_unit: self.speed_unit.as_deref().map(str::parse).transpose()?,
+            vehicle: self.vehicle.clone(),
+        })
+    }
+}
+
 /// Lower case, units in brackets removed, non-alphanumerics as `_`.
 fn norm(s: &str) -> String {
     let s = s.trim().trim_matches('"').trim_start_matches('\u{feff}');
@@ -1924,6 +1958,39 @@ fn parse_time(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn csv_settings_parse_each_mapping_and_the_unit() {
+        let s = CsvSettings {
+            vehicle: Some("bus 7".into()),
+            columns: vec!["lat=3".into(), "speed=Tempo".into()],
+            speed_unit: Some("km/h".into()),
+        };
+        let o = s.options().unwrap();
+        assert_eq!(o.vehicle.as_deref(), Some("bus 7"));
+        assert_eq!(o.speed_unit, Some(SpeedUnit::Kmh));
+        let want = [
+            (Field::Lat, Column::Index(2)),
+            (Field::Speed, Column::Name("Tempo".into())),
+        ];
+        let got: Vec<_> = o.columns.into_iter().map(|m| (m.field, m.column)).collect();
+        assert_eq!(got, want);
+        assert_eq!(
+            CsvSettings::default().options().unwrap(),
+            CsvOptions::default()
+        );
+        let bad = |s: CsvSettings| s.options().unwrap_err().to_string();
+        let col = bad(CsvSettings {
+            columns: vec!["lat=0".into()],
+            ..CsvSettings::default()
+        });
+        assert!(col.contains("start at 1"), "{col}");
+        let unit = bad(CsvSettings {
+            speed_unit: Some("furlongs".into()),
+            ..CsvSettings::default()
+        });
+        assert!(unit.contains("not a speed unit"), "{unit}");
+    }
 
     fn read(s: &str, o: &CsvOptions) -> Result<Vec<Track>, IngestError> {
         read_csv(s.as_bytes(), "t.csv", o)

@@ -26,19 +26,22 @@ pub use batch::{
 };
 pub use clean::{
     clean, clean_distance_true, CappedGaps, CleanOptions, CleanReport, Cleaner, Dropped, Gap,
-    GapKind, GapReport, GapTally, SegmentReport, SplitNote, SplitReason, TraceSink, SCALE_WINDOW,
+    GapKind, GapReport, GapTally, ResampleSettings, SegmentReport, SplitNote, SplitReason,
+    TraceSink, SCALE_WINDOW,
 };
 pub use detect::{detect, Format};
 pub use error::IngestError;
 pub use fix::{Fix, Track, TrackFix};
-pub use gpscsv::{read_csv, Column, ColumnMap, CsvFixes, CsvOptions, Field, SpeedUnit};
+pub use gpscsv::{
+    read_csv, Column, ColumnMap, CsvFixes, CsvOptions, CsvSettings, Field, SpeedUnit,
+};
 pub use gpx::{read_gpx, GpxFixes};
 #[cfg(feature = "mcap")]
 pub use mcap::{mcap_to_trace, read_mcap_gps, trace_to_mcap, SeriesId, SeriesWriter};
 pub use nmea::{read_nmea, NmeaFixes};
 pub use privacy::{
-    apply_privacy, Ends, Positions, PrivacyOptions, PrivacyReport, SegmentPrivacy, DEFAULT_GRID_M,
-    DEFAULT_RADIUS_M,
+    apply_privacy, Ends, Positions, PositionsKind, PrivacyOptions, PrivacyReport, PrivacySettings,
+    SegmentPrivacy, DEFAULT_GRID_M, DEFAULT_RADIUS_M,
 };
 pub use trace::{Trace, TracePoint};
 pub use ulog::{read_ulog_gps, read_ulog_gps_from, Ulog, UlogGpsOptions};

@@ -98,6 +98,85 @@ impl PrivacyOptions {
     }
 }
 
+/// [`Positions`] without the grid size, which [`PrivacySettings`] holds beside it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum PositionsKind {
+    /// Keep them as measured (outside the zones).
+    Keep,
+    /// Remove every position: time, speed and altitude only.
+    Drop,
+    /// Move each to the centre of its cell of a `--privacy-grid-m` grid.
+    Coarsen,
+}
+
+/// Privacy as flat settings, the form a command line gives: whether to scrub at all, and each
+/// of [`PrivacyOptions`]' values as its own (the grid used only to coarsen). With the `clap`
+/// feature, `ingest`'s and `run`'s `--privacy` flags.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
+pub struct PrivacySettings {
+    /// Privacy: trim every segment to its first exit from a zone of --privacy-radius-m around
+    /// where it begins and its last entry into one around where it ends, and remove positions
+    /// inside those zones elsewhere; time and speed of the kept samples are unchanged. The
+    /// report's `privacy` part says what was removed (seconds, metres, per segment).
+    #[cfg_attr(feature = "clap", arg(long))]
+    pub privacy: bool,
+    /// Privacy zone radius, m (default: 500, see docs/ingest.md for the sources).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "METRES",
+        default_value_t = DEFAULT_RADIUS_M, requires = "privacy"))]
+    pub privacy_radius_m: f64,
+    /// Privacy: `trim` removes the ends inside the zones, samples and all; `mask` keeps their
+    /// time and speed without position, so the trace's statistics do not change (trimming
+    /// removes the slow driving and idling near home: +21 % mean speed on the DG-100 log).
+    #[cfg_attr(feature = "clap", arg(long, value_enum,
+        default_value_t = PrivacyOptions::default().ends, requires = "privacy"))]
+    pub privacy_ends: Ends,
+    /// Privacy: keep, drop or coarsen the positions outside the zones.
+    #[cfg_attr(feature = "clap", arg(long, value_enum,
+        default_value_t = PositionsKind::Keep, requires = "privacy"))]
+    pub privacy_positions: PositionsKind,
+    /// Privacy: grid cell for `--privacy-positions coarsen`, m.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "METRES",
+        default_value_t = DEFAULT_GRID_M, requires = "privacy"))]
+    pub privacy_grid_m: f64,
+}
+
+impl Default for PrivacySettings {
+    /// Off; when turned on, [`PrivacyOptions::default`].
+    fn default() -> Self {
+        PrivacySettings {
+            privacy: false,
+            privacy_radius_m: DEFAULT_RADIUS_M,
+            privacy_ends: Ends::Trim,
+            privacy_positions: PositionsKind::Keep,
+            privacy_grid_m: DEFAULT_GRID_M,
+        }
+    }
+}
+
+impl PrivacySettings {
+    /// The options the settings ask for, checked; `None` when privacy is off.
+    pub fn options(&self) -> Result<Option<PrivacyOptions>, IngestError> {
+        if !self.privacy {
+            return Ok(None);
+        }
+        let o = PrivacyOptions {
+            radius_m: self.privacy_radius_m,
+            ends: self.privacy_ends,
+            positions: match self.privacy_positions {
+                PositionsKind::Keep => Positions::Keep,
+                PositionsKind::Drop => Positions::Drop,
+                PositionsKind::Coarsen => Positions::Coarsen {
+                    grid_m: self.privacy_grid_m,
+                },
+            },
+        };
+        o.validate()?;
+        Ok(Some(o))
+    }
+}
+
 /// What was removed from one segment.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct SegmentPrivacy {
@@ -360,6 +439,45 @@ fn scrub_segment(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn privacy_settings_off_default_and_coarsened() {
+        let off = PrivacySettings::default();
+        assert_eq!(off.options().unwrap(), None);
+        let on = PrivacySettings {
+            privacy: true,
+            ..off
+        };
+        assert_eq!(on.options().unwrap(), Some(PrivacyOptions::default()));
+        let coarse = PrivacySettings {
+            privacy_radius_m: 300.0,
+            privacy_ends: Ends::Mask,
+            privacy_positions: PositionsKind::Coarsen,
+            privacy_grid_m: 100.0,
+            ..on.clone()
+        };
+        let want = PrivacyOptions {
+            radius_m: 300.0,
+            ends: Ends::Mask,
+            positions: Positions::Coarsen { grid_m: 100.0 },
+        };
+        assert_eq!(coarse.options().unwrap(), Some(want));
+        // The grid is checked only when it is used.
+        let dropped = PrivacySettings {
+            privacy_positions: PositionsKind::Drop,
+            privacy_grid_m: 0.0,
+            ..on.clone()
+        };
+        assert_eq!(
+            dropped.options().unwrap().unwrap().positions,
+            Positions::Drop
+        );
+        let bad = PrivacySettings {
+            privacy_radius_m: -1.0,
+            ..on
+        };
+        assert!(bad.options().is_err());
+    }
 
     /// A straight drive north along 10°E at 10 m/s, one sample a second, positions placed
     /// with the metres per degree used here (a geodesic degree of latitude at 45°N is

@@ -4,7 +4,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand};
-use drivecycle_ingest::{CleanOptions, ColumnMap, ReadOptions, SpeedUnit, TracePoint, TraceSink};
+use drivecycle_ingest::{
+    CleanOptions, CsvSettings, ReadOptions, ResampleSettings, TracePoint, TraceSink,
+};
 use drivecycle_pipeline::ingest_job::{
     FileBytes, IngestJob, IngestOptions, Outputs, Summary, TraceBody, TraceFiles, TraceFormat,
 };
@@ -33,37 +35,20 @@ pub struct IngestArgs {
     /// Output format (default: parquet when OUT ends in `.parquet`, else csv).
     #[arg(long, value_enum)]
     format: Option<TraceFormat>,
-    /// Resampling step, seconds.
-    #[arg(
-        long,
-        value_name = "SECONDS",
-        default_value_t = 1.0,
-        conflicts_with = "no_resample"
-    )]
-    step: f64,
-    /// Keep the fixes that survive cleaning as they are: no resampling, no filling.
-    #[arg(long)]
-    no_resample: bool,
+    #[command(flatten)]
+    resample: ResampleSettings,
     #[command(flatten)]
     clean: CleanOptions,
     #[command(flatten)]
     read: ReadOptions,
-    /// CSV: keep only this vehicle id (default: one trace per vehicle).
-    #[arg(long)]
-    vehicle: Option<String>,
-    /// CSV: FIELD=COLUMN (name or 1-based number); fields: time, date, lat, lon, alt, speed,
-    /// course, fix, hdop, eph, sats, vehicle. Repeatable.
-    #[arg(long = "col", value_name = "FIELD=COLUMN")]
-    columns: Vec<String>,
-    /// CSV: unit of a speed column whose name does not say (m/s, km/h, mph, knots, cm/s).
-    #[arg(long)]
-    speed_unit: Option<String>,
+    #[command(flatten)]
+    csv: CsvSettings,
     /// Also write each segment as a trace of its own starting at 0 s (`<name>.seg<N>.csv`), for
     /// tools that read a trace as one continuous drive.
     #[arg(long)]
     split_segments: bool,
     #[command(flatten)]
-    privacy: super::privacy::PrivacyArgs,
+    privacy: drivecycle_ingest::PrivacySettings,
     /// Print the summary as JSON instead of a table.
     #[arg(long)]
     json: bool,
@@ -78,16 +63,12 @@ impl Commands {
 
 impl IngestArgs {
     fn options(&self) -> anyhow::Result<(ReadOptions, CleanOptions)> {
-        let mut read = self.read.clone();
-        read.csv.vehicle = self.vehicle.clone();
-        for c in &self.columns {
-            read.csv.columns.push(c.parse::<ColumnMap>()?);
-        }
-        if let Some(u) = &self.speed_unit {
-            read.csv.speed_unit = Some(u.parse::<SpeedUnit>()?);
-        }
+        let read = ReadOptions {
+            csv: self.csv.options()?,
+            ..self.read.clone()
+        };
         let clean = CleanOptions {
-            step_s: (!self.no_resample).then_some(self.step),
+            step_s: self.resample.step_s(),
             ..self.clean.clone()
         };
         clean.validate()?;
@@ -240,6 +221,7 @@ mod tests {
         let super::Commands::Ingest(a) = super::super::parse(&["d", "ingest", "i", "-o", "o"]);
         assert_eq!(a.clean, CleanOptions::default());
         assert_eq!(a.read, ReadOptions::default());
+        assert_eq!(a.resample.step_s(), CleanOptions::default().step_s);
         let super::Commands::Ingest(a) =
             super::super::parse(&["d", "ingest", "i", "-o", "o", "--max-speed-kmh", "90"]);
         assert!((a.clean.max_speed_mps - 25.0).abs() < 1e-12);

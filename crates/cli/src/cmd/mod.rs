@@ -3,7 +3,6 @@
 pub mod cycle;
 pub mod cycles;
 pub mod ingest;
-pub mod privacy;
 pub mod report;
 pub mod run;
 pub mod sim;

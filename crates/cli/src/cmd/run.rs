@@ -44,7 +44,7 @@ pub struct RunArgs {
     #[arg(long)]
     no_png: bool,
     #[command(flatten)]
-    privacy: super::privacy::PrivacyArgs,
+    privacy: drivecycle_ingest::PrivacySettings,
     /// Print the summary as JSON instead of text.
     #[arg(long)]
     json: bool,
