@@ -13,11 +13,16 @@ use drivecycle_ingest::{
     apply_privacy, expand_inputs, ingest_path, stream_path, CleanOptions, CleanReport, FileOutcome,
     IngestError, PrivacyOptions, PrivacyReport, ReadOptions, StreamOutcome, Trace, TraceSink,
 };
+#[cfg(feature = "output")]
+pub use files::{Files, Spooled};
 use rayon::prelude::*;
 use serde::Serialize;
 
 /// The folder of the partitioned trace table, under the output folder.
 pub const TRACES_DIR: &str = "traces";
+#[cfg(feature = "output")]
+mod files;
+
 /// The reports table, in the output folder.
 pub const REPORTS_FILE: &str = "reports.parquet";
 
@@ -36,6 +41,16 @@ pub enum TraceFormat {
 }
 
 impl TraceFormat {
+    /// `choice`, else the form the output's name asks for: Parquet for a `.parquet` name, CSV
+    /// otherwise (an MCAP trace is only ever asked for by name of its format).
+    pub fn for_output(choice: Option<TraceFormat>, output: &Path) -> TraceFormat {
+        match choice {
+            Some(f) => f,
+            None if drivecycle_trace::is_parquet_path(output) => TraceFormat::Parquet,
+            None => TraceFormat::Csv,
+        }
+    }
+
     /// The extension of the trace files.
     pub fn ext(self) -> &'static str {
         match self {
@@ -811,6 +826,15 @@ fn display_list(p: &[PathBuf]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn trace_format_by_choice_else_by_name() {
+        let f = |c, p: &str| TraceFormat::for_output(c, Path::new(p));
+        assert_eq!(f(None, "out/t.parquet"), TraceFormat::Parquet);
+        assert_eq!(f(None, "t.mcap"), TraceFormat::Csv);
+        assert_eq!(f(None, "out"), TraceFormat::Csv);
+        assert_eq!(f(Some(TraceFormat::Mcap), "t.parquet"), TraceFormat::Mcap);
+    }
 
     /// A spool that keeps the samples.
     #[derive(Default)]

@@ -3,7 +3,8 @@
 //! typed result set whose files are the run folder ([`folder`]); and the report composed from
 //! those results ([`report`]). The CLI's `run` and `report` and Python's `drivecycle.run` call
 //! this crate; it writes no file itself, so each caller keeps its own rules for putting files
-//! in place.
+//! in place (with the `output` feature, `ingest_job::Files` puts the ingest job's files in
+//! place by drivecycle-output's rules, for a front end that takes those).
 //!
 //! ```no_run
 //! use drivecycle_pipeline::{Job, Quiet, RunOptions};

@@ -51,6 +51,28 @@ pub struct TableOptions {
     pub end_s: Option<f64>,
 }
 
+/// The table's file form.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum TableFormat {
+    /// Comma-separated, header row, empty cells for gaps.
+    Csv,
+    /// Parquet, nulls for gaps.
+    Parquet,
+}
+
+impl TableFormat {
+    /// `choice`, else the form the output's name asks for: Parquet for a `.parquet` name, CSV
+    /// otherwise.
+    pub fn for_output(choice: Option<TableFormat>, output: &Path) -> TableFormat {
+        match choice {
+            Some(f) => f,
+            None if drivecycle_trace::is_parquet_path(output) => TableFormat::Parquet,
+            None => TableFormat::Csv,
+        }
+    }
+}
+
 impl TableOptions {
     /// The column list, once the rate, max age, start and end are checked.
     pub fn specs(&self) -> anyhow::Result<Vec<Spec>> {
@@ -324,4 +346,17 @@ pub fn parquet_bytes(cols: &mut [Column<'_, '_>], grid: &Grid) -> anyhow::Result
 #[cfg(not(feature = "parquet"))]
 pub fn parquet_bytes(_: &mut [Column<'_, '_>], _: &Grid) -> anyhow::Result<Vec<u8>> {
     anyhow::bail!(crate::parquet::MISSING)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_format_by_choice_else_by_name() {
+        let f = |c, p: &str| TableFormat::for_output(c, Path::new(p));
+        assert_eq!(f(None, "t.PARQUET"), TableFormat::Parquet);
+        assert_eq!(f(None, "-"), TableFormat::Csv);
+        assert_eq!(f(Some(TableFormat::Csv), "t.parquet"), TableFormat::Csv);
+    }
 }

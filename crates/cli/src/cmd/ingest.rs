@@ -1,18 +1,13 @@
 //! `drivecycle ingest`: GPS logs of any format to clean time–speed traces.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::{bail, Context};
+use anyhow::bail;
 use clap::{Args, Subcommand};
-use drivecycle_ingest::{
-    CleanOptions, CsvSettings, ReadOptions, ResampleSettings, TracePoint, TraceSink,
-};
-use drivecycle_pipeline::ingest_job::{
-    FileBytes, IngestJob, IngestOptions, Outputs, Summary, TraceBody, TraceFiles, TraceFormat,
-};
-use drivecycle_trace::{Columns, TraceWriter};
+use drivecycle_ingest::{CleanOptions, CsvSettings, ReadOptions, ResampleSettings};
+use drivecycle_pipeline::ingest_job::{Files, IngestJob, IngestOptions, Summary, TraceFormat};
 
-use crate::output::{is_stdout, prepare_bytes, Pending, Spool};
+use crate::output::is_stdout;
 
 #[derive(Subcommand)]
 pub enum Commands {
@@ -75,14 +70,6 @@ impl IngestArgs {
         Ok((read, clean))
     }
 
-    fn format(&self) -> TraceFormat {
-        match self.format {
-            Some(f) => f,
-            None if drivecycle_trace::is_parquet_path(&self.output) => TraceFormat::Parquet,
-            None => TraceFormat::Csv,
-        }
-    }
-
     fn run(self) -> anyhow::Result<()> {
         let (read, clean) = self.options()?;
         let privacy = self.privacy.options()?;
@@ -92,7 +79,7 @@ impl IngestArgs {
                 inputs: self.inputs.clone(),
                 output: self.output.clone(),
                 report: self.report.clone(),
-                format: self.format(),
+                format: TraceFormat::for_output(self.format, &self.output),
                 read,
                 clean,
                 privacy,
@@ -132,81 +119,6 @@ impl IngestArgs {
             bail!(failed)
         }
         Err(crate::exit::Partial(failed).into())
-    }
-}
-
-/// The ingest job's outputs, by drivecycle-output's rules.
-struct Files;
-
-impl Outputs for Files {
-    type Spool = Spooled;
-
-    fn is_stdout(&self, path: &Path) -> bool {
-        is_stdout(path)
-    }
-
-    fn is_stream(&self, path: &Path) -> bool {
-        crate::output::is_stream(path)
-    }
-
-    fn spool(&self, near: &Path) -> Spooled {
-        Spooled::new(near)
-    }
-
-    /// Writes a trace, its report and its segments: all of them or none.
-    fn put(&mut self, files: TraceFiles<Spooled>) -> anyhow::Result<()> {
-        let bytes = |f: &FileBytes| prepare_bytes(&f.path, &f.bytes);
-        let first = match files.body {
-            TraceBody::Bytes(b) => prepare_bytes(&files.path, &b)?,
-            TraceBody::Spooled(s) => s.into_pending(&files.path)?,
-        };
-        let mut pending = vec![first];
-        if let Some(r) = &files.report {
-            pending.push(bytes(r)?);
-        }
-        for seg in &files.segments {
-            pending.push(bytes(seg)?);
-        }
-        crate::output::commit_all(pending)
-    }
-
-    fn stops(&self, e: &anyhow::Error) -> bool {
-        crate::output::is_broken_pipe(e)
-    }
-}
-
-/// A trace CSV being written sample by sample into a [`Spool`]; the first write error stops it
-/// and is kept for when the trace is put in place.
-struct Spooled {
-    state: anyhow::Result<TraceWriter<Spool>>,
-}
-
-impl Spooled {
-    fn new(near: &Path) -> Spooled {
-        // Every column of the schema, as `Trace::write_csv` writes.
-        let state = Spool::new(near).and_then(|s| {
-            TraceWriter::new(s, Columns::ALL).context("writing a temporary trace file")
-        });
-        Spooled { state }
-    }
-
-    /// The trace, written, to be put at `to`.
-    fn into_pending(self, to: &Path) -> anyhow::Result<Pending> {
-        let spool = self
-            .state?
-            .finish()
-            .with_context(|| format!("writing {}", to.display()))?;
-        spool.into_pending(to)
-    }
-}
-
-impl TraceSink for Spooled {
-    fn point(&mut self, p: TracePoint) {
-        if let Ok(w) = &mut self.state {
-            if let Err(e) = w.write(&p) {
-                self.state = Err(anyhow::Error::new(e).context("writing a trace sample"));
-            }
-        }
     }
 }
 

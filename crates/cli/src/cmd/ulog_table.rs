@@ -6,9 +6,9 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::bail;
-use clap::{Args, ValueEnum};
+use clap::Args;
 use drivecycle_pipeline::ulog_table::{
-    parquet_bytes, sample, sidecar_path, write_csv, Sampled, TableOptions, Written,
+    parquet_bytes, sample, sidecar_path, write_csv, Sampled, TableFormat, TableOptions, Written,
 };
 use drivecycle_ulog::TopicFilter;
 
@@ -27,20 +27,9 @@ pub struct TableArgs {
     format: Option<TableFormat>,
 }
 
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum TableFormat {
-    /// Comma-separated, header row, empty cells for gaps.
-    Csv,
-    /// Parquet, nulls for gaps.
-    Parquet,
-}
-
 pub fn run(a: &TableArgs, json: bool) -> anyhow::Result<()> {
     let specs = a.table.specs()?;
-    let parquet = match a.format {
-        Some(f) => f == TableFormat::Parquet,
-        None => drivecycle_trace::is_parquet_path(&a.output),
-    };
+    let parquet = TableFormat::for_output(a.format, &a.output) == TableFormat::Parquet;
     let stdout = crate::output::is_stdout(&a.output);
     if parquet && stdout {
         bail!("Parquet does not go to stdout; name a .parquet file");
