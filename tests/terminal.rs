@@ -401,3 +401,28 @@ fn the_tables_and_summaries_fit_80_columns() {
     let u = lines.iter().position(|l| *l == "udds").unwrap();
     assert_eq!(u - k, 2 + 6, "{text}");
 }
+
+#[test]
+fn a_reader_that_leaves_early_is_not_an_error() {
+    // `drivecycle … | head -1`: the pipe closes before the output is written. Both the JSON
+    // and the text outputs end quietly with exit code 0 (README, "Exit codes").
+    use std::process::Stdio;
+    for args in [
+        &["cycles", "--json"][..],
+        &["cycles"],
+        &["stats", "udds", "--json"],
+    ] {
+        let mut child = bin()
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Closed before the program can have written a byte.
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "drivecycle {args:?}: {err}");
+        assert!(err.is_empty(), "drivecycle {args:?}: {err}");
+    }
+}
