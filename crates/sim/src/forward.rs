@@ -1190,7 +1190,7 @@ fn run_in<const EXT: bool, const SUB: bool>(
     // The highest traction and braking power the trace asks for, W (adaptive sub-steps), with
     // each sample's road load as the step loop will have it.
     let mut peak_w = (0.0f64, 0.0f64);
-    let demand: Vec<(f64, f64)> = if power_step_w > 0.0 {
+    let demand: Vec<(f64, f64)> = if SUB && power_step_w > 0.0 {
         let mut body = pt.body;
         (0..n - 1)
             .map(|k| {
@@ -1251,7 +1251,7 @@ fn run_in<const EXT: bool, const SUB: bool>(
             pt.body.aero_n_per_mps2 = aero;
         }
         let at_rest = speed <= 0.0 && from <= 0.0 && goal <= 0.0 && grade >= 0.0;
-        let (p_change_w, step_w) = if power_step_w > 0.0 && !at_rest {
+        let (p_change_w, step_w) = if SUB && power_step_w > 0.0 && !at_rest {
             let (p0, p1) = demand[k];
             (
                 (p1 - p0).abs(),
