@@ -284,6 +284,12 @@ struct Acc {
     t_adhesion: f64,
     max_temp: f64,
     kinetic_j: f64,
+    /// Σ terminal power × dt, J.
+    battery_net_j: f64,
+    /// Σ wheel power × dt, J.
+    wheel_j: f64,
+    /// Σ shaft power × dt, J.
+    shaft_j: f64,
     depleted: Option<f64>,
     max_err: f64,
     sq_err: f64,
@@ -854,6 +860,9 @@ impl Acc {
             t_adhesion: 0.0,
             max_temp: f64::NEG_INFINITY,
             kinetic_j: 0.0,
+            battery_net_j: 0.0,
+            wheel_j: 0.0,
+            shaft_j: 0.0,
             depleted: None,
             max_err: 0.0,
             sq_err: 0.0,
@@ -874,6 +883,15 @@ impl Acc {
         self.min_pt = at(self.min_i).1;
     }
 
+    /// The sums kept as net values: what goes into the battery, what the wheels regenerate and
+    /// what the driveline loses, J.
+    fn finish_sums(&mut self) {
+        let e = &mut self.e;
+        e.battery_in_kwh = e.battery_out_kwh - self.battery_net_j;
+        e.wheel_regen_kwh = e.traction_kwh - self.wheel_j;
+        e.driveline_loss_kwh = self.shaft_j - self.wheel_j;
+    }
+
     /// Adds one step of `dt` (totals in J until the end).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
@@ -891,8 +909,9 @@ impl Acc {
     ) {
         let b = &s.b;
         let e = &mut self.e;
+        // What goes in is found at the end as out less net (`Acc::finish_sums`).
         e.battery_out_kwh += b.terminal_w.max(0.0) * dt;
-        e.battery_in_kwh += (-b.terminal_w).max(0.0) * dt;
+        self.battery_net_j += b.terminal_w * dt;
         e.battery_loss_kwh += b.loss_w * dt;
         e.motor_loss_kwh += s.loss * dt;
         if s.p_term != s.p_demand {
@@ -964,18 +983,21 @@ impl Acc {
             // A shift changes the inertial mass; in one gear the sum telescopes (`run_in`).
             self.kinetic_j += 0.5 * m_i * (a.v_next * a.v_next - v_start * v_start);
         }
+        // Regenerated at the wheels and lost in the driveline are found at the end from the
+        // net wheel and shaft energies (`Acc::finish_sums`).
         e.traction_kwh += s.p_wheel.max(0.0) * dt;
-        e.wheel_regen_kwh += (-s.p_wheel).max(0.0) * dt;
-        e.driveline_loss_kwh += (s.p_mech - s.p_wheel) * dt;
-        e.aero_kwh += s.load.aero_n * v_avg * dt;
-        e.rolling_kwh += s.rolling_n * v_avg * dt;
+        self.wheel_j += s.p_wheel * dt;
+        self.shaft_j += s.p_mech * dt;
+        let step_m = v_avg * dt;
+        e.aero_kwh += s.load.aero_n * step_m;
+        e.rolling_kwh += s.rolling_n * step_m;
         if s.load.grade_n != 0.0 {
-            e.grade_kwh += s.load.grade_n * v_avg * dt;
+            e.grade_kwh += s.load.grade_n * step_m;
         }
         if a.friction_n != 0.0 {
-            e.friction_brake_kwh += a.friction_n * v_avg * dt;
+            e.friction_brake_kwh += a.friction_n * step_m;
         }
-        self.distance_m += v_avg * dt;
+        self.distance_m += step_m;
         if w_end > lim.w_max_radps {
             add_seldom(&mut self.over_w_s, dt);
         }
@@ -1310,7 +1332,7 @@ fn run_in<const EXT: bool, const SUB: bool>(
             soc_pct: pt.battery.soc_pct,
             energy_out_kwh: acc.e.battery_out_kwh / J_PER_KWH,
             energy_regen_kwh: acc.e.regen_kwh / J_PER_KWH,
-            energy_in_kwh: acc.e.battery_in_kwh / J_PER_KWH,
+            energy_in_kwh: (acc.e.battery_out_kwh - acc.battery_net_j) / J_PER_KWH,
             open_circuit_voltage_v: pt.battery.voc_v,
             cell_temperature_c: pt.battery.temperature_c,
         });
@@ -1322,6 +1344,7 @@ fn run_in<const EXT: bool, const SUB: bool>(
         acc.battery_extremes(&pt.battery);
     }
     acc.e.aux_kwh = pt.aux_w * (t[n - 1] - t[0]);
+    acc.finish_sums();
     let mut e = acc.e;
     e.kinetic_change_kwh = acc.kinetic_j;
     for x in [
