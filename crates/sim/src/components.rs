@@ -343,17 +343,29 @@ pub struct Driveline {
     pub loss_torque_nm: f64,
     /// ratio / radius: wheel force per motor N·m, 1/m, and motor rad/s per m/s.
     per_m: f64,
+    /// Wheel force per motor N·m driving (η·ratio/r) and braking (ratio/(η·r)), 1/m, and
+    /// their inverses: the step converts torque and force several times, in multiplications.
+    drive_n_per_nm: f64,
+    regen_n_per_nm: f64,
+    drive_nm_per_n: f64,
+    regen_nm_per_n: f64,
 }
 
 impl Driveline {
     /// From the vehicle file, with overall ratio `ratio`.
     pub fn new(v: &Vehicle, ratio: f64) -> Self {
+        let per_m = ratio / v.wheel.radius_m;
+        let eff = v.driveline.efficiency;
         Driveline {
             ratio,
             wheel_radius_m: v.wheel.radius_m,
-            efficiency: v.driveline.efficiency,
+            efficiency: eff,
             loss_torque_nm: v.driveline.loss_torque_nm,
-            per_m: ratio / v.wheel.radius_m,
+            per_m,
+            drive_n_per_nm: eff * per_m,
+            regen_n_per_nm: per_m / eff,
+            drive_nm_per_n: 1.0 / (eff * per_m),
+            regen_nm_per_n: eff / per_m,
         }
     }
 
@@ -373,16 +385,16 @@ impl Driveline {
     #[inline]
     pub fn wheel_force_n(&self, motor_torque_nm: f64) -> f64 {
         if motor_torque_nm >= 0.0 {
-            motor_torque_nm * self.efficiency * self.n_per_nm()
+            motor_torque_nm * self.drive_n_per_nm
         } else {
-            motor_torque_nm / self.efficiency * self.n_per_nm()
+            motor_torque_nm * self.regen_n_per_nm
         }
     }
 
     /// Motor torque (≥ 0) that gives a driving force `force_n` (≥ 0) at the wheels, N·m.
     #[inline]
     pub fn drive_torque_for_force_nm(&self, force_n: f64) -> f64 {
-        force_n / (self.efficiency * self.n_per_nm())
+        force_n * self.drive_nm_per_n
     }
 
     /// Vehicle speed at motor speed `w_radps`, m/s.
@@ -394,7 +406,7 @@ impl Driveline {
     /// Motor torque (negative) that absorbs a braking force `force_n` (≥ 0) at the wheels, N·m.
     #[inline]
     pub fn regen_torque_for_force_nm(&self, force_n: f64) -> f64 {
-        -force_n * self.efficiency / self.n_per_nm()
+        -force_n * self.regen_nm_per_n
     }
 
     /// The drag of `loss_torque_nm` as a wheel force, N (0 at rest).
