@@ -182,6 +182,14 @@ impl Motor {
         }
     }
 
+    /// Whether `torque_nm` (≥ 0) at `w_radps` (≥ 0) is within [`Motor::max_torque_below_top_nm`]
+    /// by a margin that rounding cannot cross: a product and compares, no division. False
+    /// says only "look closer".
+    #[inline]
+    pub fn surely_within_envelope(&self, torque_nm: f64, w_radps: f64) -> bool {
+        torque_nm <= self.peak_torque_nm && torque_nm * w_radps <= self.peak_power_w * (1.0 - 1e-9)
+    }
+
     /// Loss at standstill (zero torque and speed), W.
     #[inline]
     pub fn standstill_loss_w(&self) -> f64 {
@@ -785,6 +793,27 @@ mod tests {
         assert!((m.max_torque_nm(400.0) - 100.0).abs() < 1e-12);
         assert_eq!(m.max_torque_nm(6000.0 * RADPS_PER_RPM), 0.0);
         assert!((m.regen_limit_nm(100.0) - 150.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_torque_surely_within_the_envelope_is_within_it() {
+        let m = Motor::new(&Vehicle::default_study());
+        // 200 N·m up to 200 rad/s, then 40 kW: 100 N·m at 300 rad/s is 30 kW, 150 N·m 45 kW.
+        assert!(m.surely_within_envelope(100.0, 300.0));
+        assert!(!m.surely_within_envelope(150.0, 300.0));
+        assert!(!m.surely_within_envelope(200.5, 10.0));
+        assert!(m.surely_within_envelope(200.0, 0.0));
+        // Never "surely within" when the envelope says otherwise, above the top speed too.
+        let top = m.max_speed_radps;
+        for i in 0..=400 {
+            let w = f64::from(i) * 1.1 * top / 400.0;
+            for j in 0..=220 {
+                let t = f64::from(j);
+                if m.surely_within_envelope(t, w) {
+                    assert!(t <= m.max_torque_below_top_nm(w), "{t} N·m at {w} rad/s");
+                }
+            }
+        }
     }
 
     #[test]

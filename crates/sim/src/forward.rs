@@ -745,12 +745,16 @@ impl Powertrain {
         }
         a.v_next = d.next(a.torque_nm, a.friction_n);
         if a.torque_nm > 0.0 {
-            // The power limit at the step's mean motor speed (the envelope was read at its start).
-            let lim = self.motor.max_torque_below_top_nm(d.w_avg(a.v_next));
-            if a.torque_nm > lim {
-                a.torque_nm = lim;
-                a.at_torque_limit = true;
-                a.v_next = d.next(a.torque_nm, a.friction_n);
+            // The power limit at the step's mean motor speed (the envelope was read at its start),
+            // read only when the torque may be over it.
+            let w_avg = d.w_avg(a.v_next);
+            if !self.motor.surely_within_envelope(a.torque_nm, w_avg) {
+                let lim = self.motor.max_torque_below_top_nm(w_avg);
+                if a.torque_nm > lim {
+                    a.torque_nm = lim;
+                    a.at_torque_limit = true;
+                    a.v_next = d.next(a.torque_nm, a.friction_n);
+                }
             }
             if a.v_next > self.v_top_mps {
                 let force = (self.v_top_mps - d.speed) / d.h + d.drag_n + a.friction_n + d.road_n;
