@@ -5,7 +5,7 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use drivecycle_pipeline::folder::{self, OutFile};
+use drivecycle_pipeline::folder::OutFile;
 use drivecycle_pipeline::results::RunInfo;
 use drivecycle_pipeline::{files, Job, Quiet};
 use drivecycle_sim::Vehicle;
@@ -84,22 +84,19 @@ pub fn run_with(
     for f in &data {
         write(out, f)?;
     }
-    // The report from the folder as written, as `drivecycle run` draws it (SVG charts only).
-    let back = folder::read(out).map_err(pipeline_error)?;
-    let rendered =
-        drivecycle_pipeline::report::render(&back, false, &mut drivecycle_pipeline::Quiet)
-            .map_err(pipeline_error)?;
-    for f in &rendered.files {
+    // The report and run.json as `drivecycle run` writes them (SVG charts only).
+    let finished = drivecycle_pipeline::report::finish(
+        out,
+        &done.results.info,
+        &data,
+        false,
+        &mut Quiet,
+    )
+    .map_err(pipeline_error)?;
+    for f in &finished.files {
         write(out, f)?;
     }
-    let info = RunInfo {
-        manifest: Some(folder::manifest(data.iter().chain(&rendered.files))),
-        ..done.results.info.clone()
-    };
-    write(
-        out,
-        &folder::json(files::RUN_JSON, &info).map_err(pipeline_error)?,
-    )?;
+    let info = finished.info;
     Ok(Done {
         out_dir: out.to_path_buf(),
         done,

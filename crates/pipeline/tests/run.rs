@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use drivecycle_pipeline::folder::{self, OutFile};
+use drivecycle_pipeline::results::RunInfo;
 use drivecycle_pipeline::{files, stages, Job, Quiet, RunOptions};
 
 fn repo() -> PathBuf {
@@ -247,6 +248,48 @@ fn the_report_has_every_section_from_the_typed_results() {
     assert_eq!(
         rendered.files.iter().rev().nth(1).map(|f| f.path.as_str()),
         Some(files::RUN_MCAP)
+    );
+}
+
+/// `report::finish` (the end of `drivecycle run` and of Python's `run`): the report's files,
+/// then run.json whose manifest lists the data files and the report's.
+#[test]
+fn finish_gives_the_report_then_run_json_with_the_whole_manifest() {
+    let (done, sunk) = run_quick();
+    let tmp = tempfile::tempdir().expect("temp dir");
+    write(tmp.path(), &sunk);
+    let f = drivecycle_pipeline::report::finish(
+        tmp.path(),
+        &done.results.info,
+        &sunk,
+        false,
+        &mut Quiet,
+    )
+    .expect("finish");
+    // As counted in the report test: 24 + 2 × 4 charts (SVG only), run.mcap, the page; run.json.
+    assert_eq!(f.charts.len(), 32);
+    assert_eq!(f.files.len(), 32 + 2 + 1);
+    let last = f.files.last().expect("files");
+    assert_eq!(last.path, files::RUN_JSON);
+    // run.json is pretty JSON of `info`, with a final newline.
+    let written: serde_json::Value = serde_json::from_slice(&last.bytes).expect("run.json");
+    assert_eq!(written, serde_json::to_value(&f.info).expect("info"));
+    assert_eq!(last.bytes.last(), Some(&b'\n'));
+    // Every file but run.json, once: the data files the sink got, then the 34 rendered.
+    let manifest = f.info.manifest.as_ref().expect("manifest");
+    assert_eq!(manifest.len(), sunk.len() - 1 + 34);
+    assert!(manifest.iter().all(|e| e.path != files::RUN_JSON));
+    assert!(manifest.iter().any(|e| e.path == files::REPORT_HTML));
+    // The rest of run.json is the run's own.
+    assert_eq!(
+        RunInfo {
+            manifest: None,
+            ..f.info.clone()
+        },
+        RunInfo {
+            manifest: None,
+            ..done.results.info.clone()
+        }
     );
 }
 

@@ -10,11 +10,10 @@ use std::time::{Duration, Instant};
 
 use clap::{Args, Subcommand};
 use drivecycle_pipeline::folder::{self, OutFile};
-use drivecycle_pipeline::results::RunInfo;
-use drivecycle_pipeline::{checks, files, text, Job, Progress, RunOptions};
+use drivecycle_pipeline::{checks, text, Job, Progress, RunOptions};
 use indicatif::ProgressBar;
 
-use crate::output::{write_bytes, write_json};
+use crate::output::write_bytes;
 
 #[derive(Subcommand)]
 pub enum Commands {
@@ -172,30 +171,6 @@ impl Progress for Spinners {
     }
 }
 
-/// Draws the report from the folder as written (so that `drivecycle report` gives the same
-/// bytes), then writes run.json with the manifest of `data` and the report. Returns run.json
-/// and the number of charts.
-fn write_report(
-    out: &Path,
-    info: &RunInfo,
-    data: &[OutFile],
-    png: bool,
-    p: &mut Spinners,
-) -> anyhow::Result<(RunInfo, usize)> {
-    let back = folder::read(out)?;
-    let rendered = drivecycle_pipeline::report::render(&back, png, p)?;
-    for f in &rendered.files {
-        write_bytes(&out.join(&f.path), &f.bytes)?;
-    }
-    // run.json last: the manifest of every file above, which `report` and the next run trust.
-    let info = RunInfo {
-        manifest: Some(folder::manifest(data.iter().chain(&rendered.files))),
-        ..info.clone()
-    };
-    write_json(&out.join(files::RUN_JSON), &info)?;
-    Ok((info, rendered.charts.len()))
-}
-
 fn run(a: RunArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
     // Every input is checked before anything is written.
@@ -216,7 +191,17 @@ fn run(a: RunArgs) -> anyhow::Result<()> {
         Ok(())
     })?;
     progress.start("charts and report");
-    let (info, charts) = write_report(out, &done.results.info, &data, !a.no_png, &mut progress)?;
+    let finished = drivecycle_pipeline::report::finish(
+        out,
+        &done.results.info,
+        &data,
+        !a.no_png,
+        &mut progress,
+    )?;
+    for f in &finished.files {
+        write_bytes(&out.join(&f.path), &f.bytes)?;
+    }
+    let (info, charts) = (finished.info, finished.charts.len());
     // The user's own files (anything the previous run did not write) are kept.
     staging.swap_into(&dest, &|rel: &Path| !previous.contains(rel))?;
     progress.done(&format!("report: {charts} charts"));

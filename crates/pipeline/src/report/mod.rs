@@ -23,7 +23,7 @@ use serde_json::Value;
 
 use crate::files;
 use crate::folder::OutFile;
-use crate::results::RunResults;
+use crate::results::{RunInfo, RunResults};
 use crate::Progress;
 
 /// What a render produced.
@@ -79,6 +79,47 @@ pub fn render(r: &RunResults, png: bool, progress: &mut dyn Progress) -> anyhow:
     Ok(Rendered {
         charts: composed.charts.into_iter().map(|(s, _)| s).collect(),
         files: files_out,
+    })
+}
+
+/// A run folder's last files: the report and run.json with the manifest.
+#[derive(Debug, Clone)]
+pub struct Finished {
+    /// run.json's contents: the run's facts with the manifest of every file of the folder.
+    pub info: RunInfo,
+    /// The report's files as [`render`] gives them, then run.json.
+    pub files: Vec<OutFile>,
+    /// The chart file stems, in report order.
+    pub charts: Vec<String>,
+}
+
+/// The end of a run (`drivecycle run` and Python's `drivecycle.run` alike): the report of the
+/// folder `dir`, in which the caller has written the files `data` that [`crate::run`] gave,
+/// and run.json with `info` and the manifest of `data` and the report. The report is drawn
+/// from the folder read back, so that `drivecycle report` gives the same bytes. Nothing is
+/// written here: the caller writes [`Finished::files`] in order, run.json last, because the
+/// manifest it holds is what `report` and the next run trust.
+pub fn finish(
+    dir: &Path,
+    info: &RunInfo,
+    data: &[OutFile],
+    png: bool,
+    progress: &mut dyn Progress,
+) -> anyhow::Result<Finished> {
+    let back = crate::folder::read(dir)?;
+    let Rendered {
+        charts,
+        files: mut out,
+    } = render(&back, png, progress)?;
+    let info = RunInfo {
+        manifest: Some(crate::folder::manifest(data.iter().chain(&out))),
+        ..info.clone()
+    };
+    out.push(crate::folder::json(files::RUN_JSON, &info)?);
+    Ok(Finished {
+        info,
+        files: out,
+        charts,
     })
 }
 
