@@ -144,6 +144,88 @@ impl RunOptions {
     }
 }
 
+impl RunOptions {
+    /// Checks the settings that have a range, in the order [`Job::new`] checks them; the
+    /// error says which setting, so that each front end can name it as its user knows it.
+    pub fn check(&self) -> Result<(), OptionError> {
+        let bad = |option, problem: String| Err(OptionError { option, problem });
+        if self.candidates == 0 {
+            return bad(RunOption::Candidates, "must be at least 1".into());
+        }
+        let step = self.step_s;
+        if !(step.is_finite() && step > 0.0) {
+            return bad(
+                RunOption::Step,
+                format!("must be a positive number of seconds, not {step}"),
+            );
+        }
+        if let Some(d) = self.duration_s {
+            if !(d.is_finite() && d > 0.0) {
+                return bad(
+                    RunOption::Duration,
+                    format!("must be a positive number of seconds, not {d}"),
+                );
+            }
+        }
+        let w = self.energy_weight;
+        if !(w.is_finite() && w >= 0.0) {
+            return bad(
+                RunOption::EnergyWeight,
+                format!("must be a finite number ≥ 0, not {w}"),
+            );
+        }
+        if let Some(p) = self.holdout_pct {
+            if !(p.is_finite() && p > 0.0 && p < 100.0) {
+                return bad(
+                    RunOption::HoldoutPct,
+                    format!("must be between 0 and 100 %, not {p}"),
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A setting of [`RunOptions`] that [`RunOptions::check`] can refuse.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunOption {
+    Candidates,
+    Step,
+    Duration,
+    EnergyWeight,
+    HoldoutPct,
+}
+
+impl RunOption {
+    /// The field of [`RunOptions`] (also the keyword of Python's `run`).
+    pub fn field(self) -> &'static str {
+        match self {
+            RunOption::Candidates => "candidates",
+            RunOption::Step => "step_s",
+            RunOption::Duration => "duration_s",
+            RunOption::EnergyWeight => "energy_weight",
+            RunOption::HoldoutPct => "holdout_pct",
+        }
+    }
+}
+
+/// A setting out of its range: which one and what is wrong. Displayed with the field's name
+/// (`step_s must be a positive number of seconds, not 0`); the CLI puts its flag there.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OptionError {
+    pub option: RunOption,
+    /// What follows the name: `must be at least 1`.
+    pub problem: String,
+}
+
+impl std::fmt::Display for OptionError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} {}", self.option.field(), self.problem)
+    }
+}
+
+impl std::error::Error for OptionError {}
+
 /// A run, checked and ready: its input files, vehicle and settings.
 #[derive(Debug, Clone)]
 pub struct Job {
@@ -191,31 +273,7 @@ impl Job {
         mut options: RunOptions,
         local: bool,
     ) -> anyhow::Result<Job> {
-        if options.candidates == 0 {
-            anyhow::bail!("candidates must be at least 1");
-        }
-        if !(options.step_s.is_finite() && options.step_s > 0.0) {
-            anyhow::bail!(
-                "step_s must be a positive number of seconds, not {}",
-                options.step_s
-            );
-        }
-        if let Some(d) = options.duration_s {
-            if !(d.is_finite() && d > 0.0) {
-                anyhow::bail!("duration_s must be a positive number of seconds, not {d}");
-            }
-        }
-        if !(options.energy_weight.is_finite() && options.energy_weight >= 0.0) {
-            anyhow::bail!(
-                "energy_weight must be a finite number ≥ 0, not {}",
-                options.energy_weight
-            );
-        }
-        if let Some(p) = options.holdout_pct {
-            if !(p.is_finite() && p > 0.0 && p < 100.0) {
-                anyhow::bail!("holdout_pct must be between 0 and 100 %, not {p}");
-            }
-        }
+        options.check()?;
         let vehicle_file = Vehicle::from_path_or_study(vehicle)?;
         let demo = logs.is_empty();
         let inputs: Vec<PathBuf> = if demo {
@@ -558,4 +616,75 @@ pub fn cycle_of(r: &RunResults) -> anyhow::Result<Cycle> {
     let mut c = Cycle::from_trace(&r.cycle)?;
     c.name = "built cycle".into();
     Ok(c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{OptionError, RunOption, RunOptions};
+
+    fn refused(o: RunOptions) -> OptionError {
+        o.check().expect_err("refused")
+    }
+
+    /// Each refusal names its setting; the text is the one `Job::new` has always given.
+    #[test]
+    fn check_names_the_setting_it_refuses() {
+        assert_eq!(RunOptions::default().check(), Ok(()));
+        let e = refused(RunOptions {
+            step_s: 0.0,
+            ..RunOptions::default()
+        });
+        assert_eq!(e.option, RunOption::Step);
+        assert_eq!(
+            e.to_string(),
+            "step_s must be a positive number of seconds, not 0"
+        );
+        let e = refused(RunOptions {
+            candidates: 0,
+            ..RunOptions::default()
+        });
+        assert_eq!(e.to_string(), "candidates must be at least 1");
+        let e = refused(RunOptions {
+            duration_s: Some(f64::NAN),
+            ..RunOptions::default()
+        });
+        assert_eq!(
+            (e.option, e.problem.as_str()),
+            (
+                RunOption::Duration,
+                "must be a positive number of seconds, not NaN"
+            )
+        );
+        let e = refused(RunOptions {
+            holdout_pct: Some(100.0),
+            ..RunOptions::default()
+        });
+        assert_eq!(
+            e.to_string(),
+            "holdout_pct must be between 0 and 100 %, not 100"
+        );
+        // The first bad setting in Job::new's order.
+        let e = refused(RunOptions {
+            candidates: 0,
+            energy_weight: -1.0,
+            ..RunOptions::default()
+        });
+        assert_eq!(e.option, RunOption::Candidates);
+    }
+
+    /// `Job::new` gives the typed error, so a caller can tell which setting it was.
+    #[test]
+    fn job_new_refuses_with_the_typed_error() {
+        let o = RunOptions {
+            energy_weight: f64::INFINITY,
+            ..RunOptions::default()
+        };
+        let e = super::Job::new(&["x.ulg".into()], None, o).expect_err("refused");
+        let typed = e.downcast_ref::<OptionError>().expect("OptionError");
+        assert_eq!(typed.option, RunOption::EnergyWeight);
+        assert_eq!(
+            e.to_string(),
+            "energy_weight must be a finite number ≥ 0, not inf"
+        );
+    }
 }

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use clap::{Args, Subcommand};
 use drivecycle_pipeline::folder::{self, OutFile};
-use drivecycle_pipeline::{checks, text, Job, Progress, RunOptions};
+use drivecycle_pipeline::{checks, text, Job, OptionError, Progress, RunOption, RunOptions};
 use indicatif::ProgressBar;
 
 use crate::output::write_bytes;
@@ -52,23 +52,24 @@ pub struct RunArgs {
 impl RunArgs {
     /// The job's settings, checked here first so that an error names the flag.
     fn options(&self) -> anyhow::Result<RunOptions> {
-        if self.options.candidates == 0 {
-            anyhow::bail!("--candidates must be at least 1");
-        }
-        let step = self.options.step_s;
-        if !(step.is_finite() && step > 0.0) {
-            anyhow::bail!("--step must be a positive number of seconds, not {step}");
-        }
-        if let Some(d) = self.options.duration_s {
-            if !(d.is_finite() && d > 0.0) {
-                anyhow::bail!("--duration must be a positive number of seconds, not {d}");
-            }
-        }
+        self.options.check().map_err(flag_error)?;
         Ok(RunOptions {
             privacy: self.privacy.options()?,
             ..self.options.clone()
         })
     }
+}
+
+/// The library's refusal with the flag in place of the field (`--step must be …`). The
+/// settings that have always been named by their field (`energy_weight must be …`) keep it.
+fn flag_error(e: OptionError) -> anyhow::Error {
+    let flag = match e.option {
+        RunOption::Candidates => "--candidates",
+        RunOption::Step => "--step",
+        RunOption::Duration => "--duration",
+        RunOption::EnergyWeight | RunOption::HoldoutPct => return e.into(),
+    };
+    anyhow::anyhow!("{flag} {}", e.problem)
 }
 
 impl Commands {
@@ -224,5 +225,30 @@ mod tests {
     fn unset_flags_are_the_library_defaults() {
         let super::Commands::Run(a) = super::super::parse(&["drivecycle", "run"]);
         assert_eq!(a.options, RunOptions::default());
+    }
+
+    /// The messages `run` has always given for these flags.
+    #[test]
+    fn a_refused_setting_is_named_by_its_flag() {
+        let message = |args: &[&str]| {
+            let super::Commands::Run(a) = super::super::parse(args);
+            a.options().expect_err("refused").to_string()
+        };
+        assert_eq!(
+            message(&["drivecycle", "run", "--step", "0"]),
+            "--step must be a positive number of seconds, not 0"
+        );
+        assert_eq!(
+            message(&["drivecycle", "run", "--candidates", "0"]),
+            "--candidates must be at least 1"
+        );
+        assert_eq!(
+            message(&["drivecycle", "run", "--duration=-5"]),
+            "--duration must be a positive number of seconds, not -5"
+        );
+        assert_eq!(
+            message(&["drivecycle", "run", "--energy-weight=-1"]),
+            "energy_weight must be a finite number ≥ 0, not -1"
+        );
     }
 }
