@@ -387,9 +387,23 @@ fn run_checks_every_input_before_writing_anything() {
     let out = tmp.path().join("out");
     let cases: Vec<(Vec<String>, &str)> = vec![
         (vec!["--vehicle".into(), s(&bad_vehicle)], "truck.toml"),
-        (vec!["--step".into(), "0".into()], "--step"),
-        (vec!["--candidates".into(), "0".into()], "--candidates"),
-        (vec!["--duration=-5".into()], "--duration"),
+        // The library's checks, named by the flag (the settings named by their field keep it).
+        (
+            vec!["--step".into(), "0".into()],
+            "--step must be a positive number of seconds, not 0",
+        ),
+        (
+            vec!["--candidates".into(), "0".into()],
+            "--candidates must be at least 1",
+        ),
+        (
+            vec!["--duration=-5".into()],
+            "--duration must be a positive number of seconds, not -5",
+        ),
+        (
+            vec!["--energy-weight=-1".into()],
+            "energy_weight must be a finite number ≥ 0, not -1",
+        ),
         (vec![s(&tmp.path().join("missing.ulg"))], "missing.ulg"),
     ];
     for (extra, named) in cases {

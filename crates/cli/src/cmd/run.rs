@@ -226,29 +226,4 @@ mod tests {
         let super::Commands::Run(a) = super::super::parse(&["drivecycle", "run"]);
         assert_eq!(a.options, RunOptions::default());
     }
-
-    /// The messages `run` has always given for these flags.
-    #[test]
-    fn a_refused_setting_is_named_by_its_flag() {
-        let message = |args: &[&str]| {
-            let super::Commands::Run(a) = super::super::parse(args);
-            a.options().expect_err("refused").to_string()
-        };
-        assert_eq!(
-            message(&["drivecycle", "run", "--step", "0"]),
-            "--step must be a positive number of seconds, not 0"
-        );
-        assert_eq!(
-            message(&["drivecycle", "run", "--candidates", "0"]),
-            "--candidates must be at least 1"
-        );
-        assert_eq!(
-            message(&["drivecycle", "run", "--duration=-5"]),
-            "--duration must be a positive number of seconds, not -5"
-        );
-        assert_eq!(
-            message(&["drivecycle", "run", "--energy-weight=-1"]),
-            "energy_weight must be a finite number ≥ 0, not -1"
-        );
-    }
 }
