@@ -362,6 +362,40 @@ fn columns<'d>(d: &'d Dataset<'_>) -> Vec<Column<'d>> {
     cols
 }
 
+/// The settings of `ulog2csv` (with the `clap` feature, `drivecycle ulog csv`'s flags but the
+/// output folder).
+#[derive(Debug, Clone, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
+pub struct CsvExportOptions {
+    /// Only these topics, comma-separated (`vehicle_gps_position,sensor_gps`).
+    #[cfg_attr(feature = "clap", arg(short = 'm', long, value_name = "TOPICS"))]
+    pub messages: Option<String>,
+    /// Field delimiter.
+    #[cfg_attr(feature = "clap", arg(short = 'd', long,
+        default_value_t = CsvExportOptions::default().delimiter))]
+    pub delimiter: String,
+}
+
+impl Default for CsvExportOptions {
+    fn default() -> Self {
+        CsvExportOptions {
+            messages: None,
+            delimiter: ",".into(),
+        }
+    }
+}
+
+impl CsvExportOptions {
+    /// The topics to read: those of `messages`, else all (so a log is decoded only as far as
+    /// the export needs).
+    pub fn topics(&self) -> crate::TopicFilter {
+        match &self.messages {
+            Some(m) => crate::TopicFilter::only(m.split(',')),
+            None => crate::TopicFilter::All,
+        }
+    }
+}
+
 /// Writes a dataset as pyulog's `ulog2csv` does: header row, then one row per sample.
 pub fn write_csv(d: &Dataset<'_>, delimiter: &str, w: &mut dyn Write) -> io::Result<()> {
     let cols = columns(d);
@@ -398,6 +432,22 @@ pub fn write_csv(d: &Dataset<'_>, delimiter: &str, w: &mut dyn Write) -> io::Res
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `-m a,b` reads topics a and b only; no `-m`, every topic.
+    #[test]
+    fn csv_export_reads_the_topics_named() {
+        let only = CsvExportOptions {
+            messages: Some("vehicle_gps_position,sensor_gps".into()),
+            ..CsvExportOptions::default()
+        }
+        .topics();
+        assert!(only.selects("sensor_gps") && only.selects("vehicle_gps_position"));
+        assert!(!only.selects("battery_status"));
+        assert!(CsvExportOptions::default()
+            .topics()
+            .selects("battery_status"));
+        assert_eq!(CsvExportOptions::default().delimiter, ",");
+    }
 
     #[test]
     // The literals are the exact values under test (a tie, the smallest normal float32).

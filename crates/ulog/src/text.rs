@@ -135,6 +135,55 @@ pub enum DefaultKind {
     CurrentSetup,
 }
 
+/// The settings of `ulog_params` (with the `clap` feature, `drivecycle ulog params`'s flags).
+#[derive(Debug, Clone, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
+pub struct ParamsOptions {
+    /// Add a `timestamp,0,…` line under each parameter with the time of each change.
+    #[cfg_attr(feature = "clap", arg(short = 't', long))]
+    pub timestamps: bool,
+    /// Only the initial values, not the changes.
+    #[cfg_attr(feature = "clap", arg(short = 'i', long))]
+    pub initial: bool,
+    /// Print default values instead of configured ones (implies --initial).
+    #[cfg_attr(feature = "clap", arg(short = 'd', long = "default", value_enum))]
+    pub default: Option<DefaultKind>,
+    /// Field delimiter.
+    #[cfg_attr(feature = "clap", arg(short = 'l', long,
+        default_value_t = ParamsOptions::default().delimiter))]
+    pub delimiter: String,
+}
+
+impl Default for ParamsOptions {
+    fn default() -> Self {
+        ParamsOptions {
+            timestamps: false,
+            initial: false,
+            default: None,
+            delimiter: ",".into(),
+        }
+    }
+}
+
+impl ParamsOptions {
+    /// Only the initial values: asked for, or implied by listing defaults (which have no
+    /// changes).
+    pub fn initial_only(&self) -> bool {
+        self.initial || self.default.is_some()
+    }
+
+    /// How [`params`] lists the changes: the timestamps when asked for, even with `initial`.
+    pub fn changes(&self) -> ParamChanges {
+        if self.timestamps {
+            ParamChanges::Timestamps
+        } else if self.initial_only() {
+            ParamChanges::Initial
+        } else {
+            ParamChanges::Values
+        }
+    }
+}
+
 /// The parameters `ulog_params` lists: the initial values, or with `default` the log's default
 /// values of that kind (none when it has no defaults of that kind); `None` when the log has no
 /// default parameters at all.
@@ -277,7 +326,26 @@ pub fn message_lines(list: &[TextMessage]) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::{hms, message_lines, TextMessage};
+    use super::{hms, message_lines, DefaultKind, ParamChanges, ParamsOptions, TextMessage};
+
+    /// The flag combinations of `ulog_params`: `-t` wins, `-d` implies `-i`.
+    #[test]
+    fn params_options_choose_the_changes_listed() {
+        let o = |timestamps, initial, default| ParamsOptions {
+            timestamps,
+            initial,
+            default,
+            ..ParamsOptions::default()
+        };
+        assert_eq!(ParamsOptions::default().delimiter, ",");
+        assert_eq!(o(false, false, None).changes(), ParamChanges::Values);
+        assert_eq!(o(false, true, None).changes(), ParamChanges::Initial);
+        assert_eq!(o(true, true, None).changes(), ParamChanges::Timestamps);
+        let defaults = o(false, false, Some(DefaultKind::System));
+        assert!(defaults.initial_only());
+        assert_eq!(defaults.changes(), ParamChanges::Initial);
+        assert!(!o(true, false, None).initial_only());
+    }
 
     #[test]
     fn times_are_whole_seconds_as_pyulog_prints_them() {

@@ -6,8 +6,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand};
 use drivecycle_ingest::{UlogMcapOptions, UlogMcapReport};
-use drivecycle_ulog::text::{self, DefaultKind, ParamChanges};
-use drivecycle_ulog::{pyfmt, ReadOptions, TopicFilter, Ulog};
+use drivecycle_ulog::pyfmt::{self, CsvExportOptions};
+use drivecycle_ulog::text::{self, ParamsOptions};
+use drivecycle_ulog::{ReadOptions, TopicFilter, Ulog};
 
 #[derive(Subcommand)]
 pub enum Commands {
@@ -90,18 +91,8 @@ pub struct InfoArgs {
 pub struct ParamsArgs {
     /// The .ulg file.
     file: PathBuf,
-    /// Add a `timestamp,0,…` line under each parameter with the time of each change.
-    #[arg(short = 't', long)]
-    timestamps: bool,
-    /// Only the initial values, not the changes.
-    #[arg(short = 'i', long)]
-    initial: bool,
-    /// Print default values instead of configured ones (implies --initial).
-    #[arg(short = 'd', long = "default", value_enum)]
-    default: Option<DefaultKind>,
-    /// Field delimiter.
-    #[arg(short = 'l', long, default_value = ",")]
-    delimiter: String,
+    #[command(flatten)]
+    options: ParamsOptions,
 }
 
 #[derive(Args)]
@@ -111,12 +102,8 @@ pub struct CsvArgs {
     /// Output directory (created if missing).
     #[arg(short = 'o', long, value_name = "DIR")]
     output: PathBuf,
-    /// Only these topics, comma-separated (`vehicle_gps_position,sensor_gps`).
-    #[arg(short = 'm', long, value_name = "TOPICS")]
-    messages: Option<String>,
-    /// Field delimiter.
-    #[arg(short = 'd', long, default_value = ",")]
-    delimiter: String,
+    #[command(flatten)]
+    options: CsvExportOptions,
 }
 
 /// A log's bytes: memory-mapped, so a big log is file-backed pages the kernel can drop
@@ -199,24 +186,18 @@ fn info(a: &InfoArgs, json: bool) -> anyhow::Result<()> {
 fn params(a: &ParamsArgs, json: bool) -> anyhow::Result<()> {
     let data = read(&a.file)?;
     let u = parse(&data, &a.file, TopicFilter::All)?;
-    let Some(params) = text::listed_params(&u, a.default) else {
+    let o = &a.options;
+    let Some(params) = text::listed_params(&u, o.default) else {
         bail!(
             "{}: log does not contain default parameters",
             a.file.display()
         );
     };
-    let initial = a.initial || a.default.is_some();
     if json {
-        return crate::output::print_json(&drivecycle_ulog::json::params(&u, params, initial));
+        let listing = drivecycle_ulog::json::params(&u, params, o.initial_only());
+        return crate::output::print_json(&listing);
     }
-    let changes = if a.timestamps {
-        ParamChanges::Timestamps
-    } else if initial {
-        ParamChanges::Initial
-    } else {
-        ParamChanges::Values
-    };
-    crate::term::print(&text::params(&u, params, changes, &a.delimiter))?;
+    crate::term::print(&text::params(&u, params, o.changes(), &o.delimiter))?;
     Ok(())
 }
 
@@ -239,13 +220,9 @@ fn messages(path: &Path, json: bool) -> anyhow::Result<()> {
 }
 
 fn csv(a: &CsvArgs, json: bool) -> anyhow::Result<()> {
-    let filter = match &a.messages {
-        Some(m) => TopicFilter::only(m.split(',').map(str::to_string)),
-        None => TopicFilter::All,
-    };
     crate::output::guard([a.file.as_path()], [])?;
     let data = read(&a.file)?;
-    let u = parse(&data, &a.file, filter)?;
+    let u = parse(&data, &a.file, a.options.topics())?;
     let log_file = a
         .file
         .file_name()
@@ -258,7 +235,7 @@ fn csv(a: &CsvArgs, json: bool) -> anyhow::Result<()> {
             println!("Writing {} ({} data points)", path.display(), d.len());
         }
         crate::output::write_file(&path, |w| {
-            pyfmt::write_csv(d, &a.delimiter, w)?;
+            pyfmt::write_csv(d, &a.options.delimiter, w)?;
             Ok(())
         })?;
         written.push((path.display().to_string(), d));
