@@ -402,7 +402,11 @@ fn run_checks_every_input_before_writing_anything() {
         ),
         (
             vec!["--energy-weight=-1".into()],
-            "energy_weight must be a finite number ≥ 0, not -1",
+            "--energy-weight must be a finite number ≥ 0, not -1",
+        ),
+        (
+            vec!["--holdout-pct".into(), "100".into()],
+            "--holdout-pct must be between 0 and 100 %, not 100",
         ),
         (vec![s(&tmp.path().join("missing.ulg"))], "missing.ulg"),
     ];

@@ -60,14 +60,15 @@ impl RunArgs {
     }
 }
 
-/// The library's refusal with the flag in place of the field (`--step must be …`). The
-/// settings that have always been named by their field (`energy_weight must be …`) keep it.
+/// The library's refusal with the flag in place of the field (`--step must be …`): a user of
+/// the command line knows the flags, not the library's fields.
 fn flag_error(e: OptionError) -> anyhow::Error {
     let flag = match e.option {
         RunOption::Candidates => "--candidates",
         RunOption::Step => "--step",
         RunOption::Duration => "--duration",
-        RunOption::EnergyWeight | RunOption::HoldoutPct => return e.into(),
+        RunOption::EnergyWeight => "--energy-weight",
+        RunOption::HoldoutPct => "--holdout-pct",
     };
     anyhow::anyhow!("{flag} {}", e.problem)
 }
