@@ -50,9 +50,8 @@ pub struct RunArgs {
 }
 
 impl RunArgs {
-    /// The job's settings, checked here first so that an error names the flag.
+    /// The job's settings with the privacy flags read (`Job::new` checks the rest).
     fn options(&self) -> anyhow::Result<RunOptions> {
-        self.options.check().map_err(flag_error)?;
         Ok(RunOptions {
             privacy: self.privacy.options()?,
             ..self.options.clone()
@@ -176,7 +175,9 @@ impl Progress for Spinners {
 fn run(a: RunArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
     // Every input is checked before anything is written.
-    let job = Job::new(&a.logs, a.vehicle.as_deref(), a.options()?)?;
+    // The job checks its settings first; a refused one is named by its flag.
+    let job = Job::new(&a.logs, a.vehicle.as_deref(), a.options()?)
+        .map_err(|e| e.downcast::<OptionError>().map_or_else(|e| e, flag_error))?;
     let dest = checks::results_dir(&a.output)?;
     let previous = folder::previous_run(&dest)?;
     checks::check_folder(&job, &a.output, &dest, &previous)?;
